@@ -1,0 +1,39 @@
+//! # ankle-core: the ankle models of the powered ankle–knee prosthesis
+//!
+//! Pure models: no clock, no files (except [`gait::GaitCycle::from_csv`] and the explicit export
+//! functions), no threads; the per-cycle functions allocate nothing. Time is always an argument.
+//!
+//! ## Conventions (written once, used by every module)
+//! * **Units:** SI inside the code: rad, rad/s, N·m, N, m, s, W, J. Degrees and millimetres appear
+//!   only at the edges (configuration, CLI, plots) and then with the unit in the name
+//!   (`pretension_mm`).
+//! * **Ankle angle θ:** dorsiflexion positive; 0 = foot perpendicular to the shank (standing
+//!   neutral, Winter's zero).
+//! * **Ankle torque:** the internal (muscle, or prosthesis) moment, dorsiflexion-promoting
+//!   positive, so push-off torque is negative (≈ −1.5…−1.7 N·m/kg in normal walking).
+//! * **Knee angle:** flexion positive, 0 = full extension. **Knee torque:** extension-promoting
+//!   positive.
+//! * **Power:** torque × angular velocity in the torque's positive sense; positive = generation.
+//!   Ankle `P = T·θ̇`; knee `P = T_k·(−θ̇_k)`.
+//! * **Gait phase:** 0 = heel strike of the prosthesis side, 1 (= 0) = its next heel strike;
+//!   gait percentage = 100 × phase.
+//! * **Per-kg quantities:** reference torques and forces are per kilogram of body mass until a
+//!   [`gait::GaitCycle`] is scaled to a user.
+//!
+//! ## Modules
+//! * [`gait`]: the embedded reference strides (Winter 1991, Winter 2009) and CSV loading.
+//! * [`interp`]: periodic cubic-spline and linear interpolants.
+//!
+//! The papers: Flynn et al., "Ankle–Knee Prosthesis with Active Ankle and Energy Transfer:
+//! Development of the CYBERLEGs Alpha-Prosthesis" (MACCEPA, knee, state machine), and Realmuto,
+//! Klute & Devasia 2015, "Nonlinear Passive Cam-Based Springs for Powered Ankle Prostheses",
+//! J. Med. Devices 9:011007 (parallel spring, cam).
+
+pub mod gait;
+pub mod interp;
+
+// --- MACCEPA actuator and motor (issue 3) ---
+
+// --- parallel spring, cam, bench analysis (issue 4) ---
+
+pub use gait::{GaitCycle, GaitError, GaitSample, Work};

@@ -1,0 +1,1 @@
+//! # ankle-msgs: the wire types shared by `ankled`, the simulator and Python

@@ -1,0 +1,47 @@
+"""pyankle: design and analysis tools for the powered ankle–knee prosthesis.
+
+Every model is implemented once, in Rust (``ankle-core``, ``knee-core``); this package is a thin,
+typed facade over the native module ``pyankle._pyankle``. Units are SI (rad, N·m, m, s) with the
+unit in each name; conventions: ankle dorsiflexion and knee flexion positive, ankle torque
+dorsiflexion-promoting positive (push-off is negative), knee torque extension-promoting positive,
+power positive when generating.
+
+Errors are raised as subclasses of :class:`PyankleError` (a ``ValueError``) with the Rust
+message unchanged.
+"""
+
+from __future__ import annotations
+
+from . import _pyankle
+from ._pyankle import (
+    CamDesignError,
+    GaitCycle,
+    GaitDataError,
+    OutOfReachError,
+    ParameterError,
+    PyankleError,
+    SolverError,
+    __version__,
+)
+
+# --- MACCEPA and motor (issue 3) ---
+
+# --- parallel spring and cam (issue 4) ---
+
+# --- knee (issue 5) ---
+
+__all__ = [
+    "CamDesignError",
+    "GaitCycle",
+    "GaitDataError",
+    "OutOfReachError",
+    "ParameterError",
+    "PyankleError",
+    "SolverError",
+    "__version__",
+    # --- issue 3 names ---
+    # --- issue 4 names ---
+    # --- issue 5 names ---
+]
+
+del _pyankle

@@ -1,0 +1,32 @@
+//! `pyankle._pyankle`: the native module behind the `pyankle` Python package.
+//!
+//! Thin bindings: every model lives in `ankle-core` / `knee-core`; this crate converts numpy arrays
+//! and Python scalars, releases the GIL around long work (`py.detach`) and turns each Rust error
+//! into a Python exception (rooted at `pyankle.PyankleError`) with the same message.
+
+use pyo3::prelude::*;
+
+mod errors;
+mod gait;
+mod util;
+
+// --- MACCEPA and motor bindings (issue 3): `mod maccepa;` ---
+
+// --- parallel spring and cam bindings (issue 4): `mod spring;` ---
+
+// --- knee bindings (issue 5): `mod knee;` ---
+
+#[pymodule]
+fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    gait::register(m)?;
+
+    // issue 3: maccepa::register(m)?;
+
+    // issue 4: spring::register(m)?;
+
+    // issue 5: knee::register(m)?;
+
+    Ok(())
+}
