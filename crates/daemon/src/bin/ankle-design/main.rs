@@ -1,0 +1,72 @@
+//! `ankle-design`: design tools over the ankle and knee models, for the command line.
+//!
+//! Each subcommand writes CSV to stdout or to `--out`; degrees and millimetres appear only in
+//! option names that say so.
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+// --- issue 3: `mod maccepa;` ---
+
+// --- issue 4: `mod spring;` ---
+
+#[derive(Debug, Parser)]
+#[command(name = "ankle-design", version, about = "Design tools for the ankle-knee prosthesis")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Print a summary of the reference gait for a user.
+    Gait {
+        /// Body mass, kg.
+        #[arg(long, default_value_t = 80.0)]
+        mass_kg: f64,
+        /// Stride duration, s.
+        #[arg(long, default_value_t = 1.0)]
+        stride_s: f64,
+        /// Use Winter 2009 instead of Winter 1991.
+        #[arg(long)]
+        winter2009: bool,
+    },
+    // --- issue 3 subcommands ---
+
+    // --- issue 4 subcommands ---
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Gait { mass_kg, stride_s, winter2009 } => {
+            let base = if winter2009 {
+                ankle_core::GaitCycle::winter2009()
+            } else {
+                ankle_core::GaitCycle::winter1991()
+            };
+            let g = base.scaled_to(mass_kg, stride_s)?;
+            let w = g.ankle_work_j();
+            println!(
+                "{}: {} samples, stride {} s, mass {} kg",
+                g.name(),
+                g.len(),
+                g.stride_s(),
+                mass_kg
+            );
+            println!("ankle work +{:.2} J {:.2} J net {:.2} J", w.positive, w.negative, w.net);
+            Ok(())
+        } // --- issue 3 dispatch ---
+
+          // --- issue 4 dispatch ---
+    }
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("ankle-design: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
