@@ -33,6 +33,7 @@ pub mod gait;
 pub mod interp;
 
 // --- MACCEPA actuator and motor (issue 3) ---
+pub mod maccepa;
 
 // --- parallel spring, cam, bench analysis (issue 4) ---
 
