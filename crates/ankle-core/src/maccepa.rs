@@ -55,6 +55,12 @@
 
 use std::f64::consts::PI;
 
+mod stride;
+pub use stride::{
+    DesignPoint, DesignSearch, MAX_GRID_POINTS, MaccepaStride, SearchError, StrideError,
+    StrideSummary, default_pretension_grid_m, default_spring_grid_n_per_m, design_search,
+};
+
 /// The inferred CYBERLEGs Alpha linkage length `A`, m (see the module docs: not published).
 pub const DEFAULT_LINKAGE_M: f64 = 0.100;
 /// The inferred CYBERLEGs Alpha lever (moment-arm) length `B`, m (not published).

@@ -1,0 +1,420 @@
+//! The MACCEPA on a reference stride (Flynn §2.1.1, Eq. 4, Figs 3–4).
+//!
+//! # Method
+//! For each sample of a scaled [`GaitCycle`] (ankle angle `θ`, velocity `θ̇`, torque `τ`):
+//! 1. `α = T⁻¹(τ, P)` on the rising branch ([`MaccepaAt::inverse`]), "solving the inverse of
+//!    Equation 1, where T(α, P) = τ_Winter". A sample beyond `±T_max(P)` is *unreachable*: the
+//!    actuator saturates, `α` is held at `±α*` and it delivers `±T_max` there (flagged, never
+//!    hidden).
+//! 2. `φ = θ + α`, the lever angle relative to the shank ("with the offset where
+//!    φ₀ = θ₀ = α₀ = 0").
+//! 3. `φ̇ = θ̇ + α̇`: `θ̇` is the gait's own spline derivative and `α̇` the derivative of the
+//!    periodic cubic spline through the `α` samples over time. (The chain rule `α̇ = τ̇ / K(α)` is
+//!    the independent check in the tests; it is singular at `τ = 0` when `P = 0`, where
+//!    `α ∝ τ^⅓`, so it is not the method.)
+//! 4. Actuator power `T·φ̇` (W), its peak `max |T·φ̇|` (Eq. 4's objective), positive energy
+//!    `Σ max(T φ̇, 0) Δt` (J); the direct-drive case is `τ·θ̇`.
+//!
+//! Because `T = dU/dα`, `∮ T dα = ∮ dU = 0` over a stride: the MACCEPA's net work equals the
+//! joint's, `∮ T dφ = ∮ τ dθ`. The spring only shifts *when* the motor does the work.
+//!
+//! # Paper comparison (80 kg, 1 stride/s, 1000 samples, default geometry)
+//! Printed by the test `direct_drive_and_maccepa_peak_power_next_to_the_paper`
+//! (`cargo test -p ankle-core direct_drive_and_maccepa -- --nocapture`):
+//!
+//! | quantity | paper | Winter 1991 (embedded default) | Winter 2009 stride |
+//! |---|---|---|---|
+//! | direct-drive peak power `max |τ θ̇|` | 304 W | 308.7 W (the CSV's gradient column: 295.5 W) | 333.5 W |
+//! | MACCEPA peak power, k = 130 kN/m, best P on 0…20 mm | 111 W at P ≈ 7 mm | 180.8 W at P = 0 | 178.9 W at P = 17 mm |
+//! | MACCEPA peak power, k = 130 kN/m, P = 7 mm | ≈ 111 W | 198.1 W | 181.7 W |
+//! | φ range at P = 0 / 7 mm | −35…10° / −25…2° | −26.2…6.4° / −20.5…1.1° | −31.2…9.5° / −25.0…1.8° |
+//!
+//! The direct-drive figure agrees with the paper to 2 %. The MACCEPA figure does not, and it is
+//! not tuned to: with these data the peak actuator power sits at 44–46 % of the stride, where
+//! Winter's ankle torque rises sharply to its peak (−1.51 → −1.69 N·m/kg in 2 %) while the ankle
+//! is still near maximum dorsiflexion (θ̇ ≈ 0), so the lever must compress the spring quickly:
+//! `T·α̇ ≈ 130 N·m × 1.4 rad/s ≈ 180 W`, with any spring in the grid. How sharp that rise is
+//! depends on the data version (the paper used Winter's 2005 book data, which we do not have in
+//! that form) and on the differentiation (here a periodic cubic spline differentiated
+//! analytically; the paper does not say). The lever lengths A, B are inferred (Table 1 is
+//! garbled), which moves the MACCEPA figures too. The φ ranges on the Winter 2009 stride (book
+//! data) match the paper's Fig. 4 closely.
+//!
+//! # The zero-pretension velocity
+//! With `P = 0`, `K(0) = 0` and `α ∝ τ^⅓` near a torque zero crossing, so `α̇` is unbounded
+//! there in the continuum (the power `T·α̇ ∝ τ^⅓` stays finite). The reported peak `φ̇` at
+//! `P = 0` is the spline's, and grows with the sampling density; the paper's "over 500 deg/s"
+//! is of the same kind.
+
+use super::{Maccepa, MaccepaAt, ParamsError, PretensionError};
+use crate::gait::GaitCycle;
+use crate::interp::{InterpError, PeriodicSpline};
+
+/// Why a stride could not be analysed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StrideError {
+    /// The gait's torques are still per kg.
+    #[error(
+        "MACCEPA stride analysis needs torques in N·m, but gait `{name}` is per kg; scale it to a body mass first (GaitCycle::scaled_to)"
+    )]
+    NotScaled { name: String },
+    /// The pretension is invalid.
+    #[error("MACCEPA stride analysis: {0}")]
+    Pretension(#[from] PretensionError),
+    /// A gait value is not finite or the interpolant failed.
+    #[error("MACCEPA stride analysis: {0}")]
+    Interp(#[from] InterpError),
+}
+
+/// Why a design search could not run ([`design_search`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SearchError {
+    /// A grid is empty or too large.
+    #[error("MACCEPA design search: {field} has {len} points; it must have 1 to {max}")]
+    GridSize { field: &'static str, len: usize, max: usize },
+    /// A spring rate or the linkage is invalid.
+    #[error("MACCEPA design search: {0}")]
+    Params(#[from] ParamsError),
+    /// A pretension is invalid.
+    #[error("MACCEPA design search: {0}")]
+    Pretension(#[from] PretensionError),
+    /// The stride could not be analysed.
+    #[error("{0}")]
+    Stride(#[from] StrideError),
+}
+
+/// The figures of one stride (see the module docs). SI units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StrideSummary {
+    /// The pretension analysed, m.
+    pub pretension_m: f64,
+    /// `max |T·φ̇|`, W (Eq. 4's objective).
+    pub peak_power_w: f64,
+    /// `Σ max(T φ̇, 0) Δt`, J.
+    pub positive_energy_j: f64,
+    /// `Σ T φ̇ Δt`, J (equals the joint's net work when every sample is reachable).
+    pub net_energy_j: f64,
+    /// Smallest and largest `φ`, rad.
+    pub phi_min_rad: f64,
+    pub phi_max_rad: f64,
+    /// `max |φ̇|`, rad/s.
+    pub peak_phi_velocity_rad_s: f64,
+    /// Direct drive: `max |τ θ̇|`, W.
+    pub direct_peak_power_w: f64,
+    /// Direct drive: `Σ max(τ θ̇, 0) Δt`, J.
+    pub direct_positive_energy_j: f64,
+    /// Direct drive: `max |θ̇|`, rad/s.
+    pub direct_peak_velocity_rad_s: f64,
+    /// Samples beyond `±T_max(P)`.
+    pub unreachable_samples: usize,
+}
+
+impl StrideSummary {
+    /// Whether the actuator reaches every sample's torque.
+    pub fn all_reachable(&self) -> bool {
+        self.unreachable_samples == 0
+    }
+}
+
+/// The per-sample trajectories of one stride (see the module docs). SI units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MaccepaStride {
+    /// Time since heel strike, s.
+    pub time_s: Vec<f64>,
+    /// Ankle angle `θ`, rad; velocity `θ̇`, rad/s; desired torque `τ`, N·m (from the gait).
+    pub theta_rad: Vec<f64>,
+    pub theta_velocity_rad_s: Vec<f64>,
+    pub desired_torque_nm: Vec<f64>,
+    /// Lever angle relative to the foot `α`, rad.
+    pub alpha_rad: Vec<f64>,
+    /// Lever angle relative to the shank `φ = θ + α`, rad; `φ̇`, rad/s.
+    pub phi_rad: Vec<f64>,
+    pub phi_velocity_rad_s: Vec<f64>,
+    /// Delivered torque `T(α)`, N·m (= `τ` where reachable).
+    pub torque_nm: Vec<f64>,
+    /// Actuator power `T φ̇`, W; direct-drive power `τ θ̇`, W.
+    pub actuator_power_w: Vec<f64>,
+    pub direct_power_w: Vec<f64>,
+    /// Whether `|τ| ≤ T_max(P)`.
+    pub reachable: Vec<bool>,
+    /// The summary figures.
+    pub summary: StrideSummary,
+}
+
+/// The gait columns the analysis needs, taken once.
+struct Input {
+    time: Vec<f64>,
+    stride_s: f64,
+    theta: Vec<f64>,
+    theta_dot: Vec<f64>,
+    tau: Vec<f64>,
+    weights: Vec<f64>,
+    direct_peak: f64,
+    direct_pos: f64,
+    direct_peak_vel: f64,
+}
+
+impl Input {
+    fn new(gait: &GaitCycle) -> Result<Self, StrideError> {
+        if gait.mass_kg().is_none() {
+            return Err(StrideError::NotScaled { name: gait.name().to_string() });
+        }
+        let theta = gait.ankle_angle_rad().to_vec();
+        let theta_dot = gait.ankle_velocity_rad_s().to_vec();
+        let tau = gait.ankle_torque_nm().to_vec();
+        let weights = gait.sample_weights_s();
+        let (mut direct_peak, mut direct_pos, mut direct_peak_vel) = (0.0f64, 0.0, 0.0f64);
+        for i in 0..tau.len() {
+            let p = tau[i] * theta_dot[i];
+            direct_peak = direct_peak.max(p.abs());
+            direct_pos += p.max(0.0) * weights[i];
+            direct_peak_vel = direct_peak_vel.max(theta_dot[i].abs());
+        }
+        Ok(Self {
+            time: gait.time_s(),
+            stride_s: gait.stride_s(),
+            theta,
+            theta_dot,
+            tau,
+            weights,
+            direct_peak,
+            direct_pos,
+            direct_peak_vel,
+        })
+    }
+}
+
+/// Work buffers reused across grid points.
+struct Buffers {
+    alpha: Vec<f64>,
+    alpha_dot: Vec<f64>,
+    reach: Vec<bool>,
+}
+
+impl Buffers {
+    fn new(n: usize) -> Self {
+        Self { alpha: vec![0.0; n], alpha_dot: vec![0.0; n], reach: vec![true; n] }
+    }
+}
+
+/// Fills `buf` for one actuator state and returns the summary.
+fn analyse(at: &MaccepaAt, inp: &Input, buf: &mut Buffers) -> Result<StrideSummary, StrideError> {
+    let mut unreachable = 0;
+    for i in 0..inp.tau.len() {
+        let (a, ok) = at.inverse_clipped(inp.tau[i]);
+        buf.alpha[i] = a;
+        buf.reach[i] = ok;
+        if !ok {
+            unreachable += 1;
+        }
+    }
+    let spline = PeriodicSpline::new(&inp.time, &buf.alpha, inp.stride_s)?;
+    let (mut peak, mut pos, mut net, mut peak_vel) = (0.0f64, 0.0, 0.0, 0.0f64);
+    let (mut phi_min, mut phi_max) = (f64::INFINITY, f64::NEG_INFINITY);
+    for i in 0..inp.tau.len() {
+        let (_, s) = spline.eval_with_slope(inp.time[i]);
+        // Saturated samples hold α at ±α*: the lever follows the foot.
+        let a_dot = if buf.reach[i] { s } else { 0.0 };
+        buf.alpha_dot[i] = a_dot;
+        let phi = inp.theta[i] + buf.alpha[i];
+        let phi_dot = inp.theta_dot[i] + a_dot;
+        let t = if buf.reach[i] { inp.tau[i] } else { at.torque(buf.alpha[i]) };
+        let p = t * phi_dot;
+        peak = peak.max(p.abs());
+        pos += p.max(0.0) * inp.weights[i];
+        net += p * inp.weights[i];
+        peak_vel = peak_vel.max(phi_dot.abs());
+        phi_min = phi_min.min(phi);
+        phi_max = phi_max.max(phi);
+    }
+    Ok(StrideSummary {
+        pretension_m: at.pretension_m(),
+        peak_power_w: peak,
+        positive_energy_j: pos,
+        net_energy_j: net,
+        phi_min_rad: phi_min,
+        phi_max_rad: phi_max,
+        peak_phi_velocity_rad_s: peak_vel,
+        direct_peak_power_w: inp.direct_peak,
+        direct_positive_energy_j: inp.direct_pos,
+        direct_peak_velocity_rad_s: inp.direct_peak_vel,
+        unreachable_samples: unreachable,
+    })
+}
+
+impl Maccepa {
+    /// The actuator tracking the ankle torque of a scaled gait at pretension `P` (see the
+    /// module docs). The gait must be scaled to a body mass (torques in N·m).
+    pub fn stride(
+        &self,
+        gait: &GaitCycle,
+        pretension_m: f64,
+    ) -> Result<MaccepaStride, StrideError> {
+        let at = self.at(pretension_m)?;
+        let inp = Input::new(gait)?;
+        let n = inp.tau.len();
+        let mut buf = Buffers::new(n);
+        let summary = analyse(&at, &inp, &mut buf)?;
+        let phi: Vec<f64> = (0..n).map(|i| inp.theta[i] + buf.alpha[i]).collect();
+        let phi_dot: Vec<f64> = (0..n).map(|i| inp.theta_dot[i] + buf.alpha_dot[i]).collect();
+        let torque: Vec<f64> = (0..n)
+            .map(|i| if buf.reach[i] { inp.tau[i] } else { at.torque(buf.alpha[i]) })
+            .collect();
+        let power = torque.iter().zip(&phi_dot).map(|(t, w)| t * w).collect();
+        let direct = inp.tau.iter().zip(&inp.theta_dot).map(|(t, w)| t * w).collect();
+        Ok(MaccepaStride {
+            time_s: inp.time,
+            theta_rad: inp.theta,
+            theta_velocity_rad_s: inp.theta_dot,
+            desired_torque_nm: inp.tau,
+            alpha_rad: buf.alpha,
+            phi_rad: phi,
+            phi_velocity_rad_s: phi_dot,
+            torque_nm: torque,
+            actuator_power_w: power,
+            direct_power_w: direct,
+            reachable: buf.reach,
+            summary,
+        })
+    }
+}
+
+/// Largest number of grid points per axis accepted by [`design_search`].
+pub const MAX_GRID_POINTS: usize = 10_000;
+
+/// The spring rates of the paper's search: 50…250 kN/m in 10 kN/m steps (21 values), N/m.
+pub fn default_spring_grid_n_per_m() -> Vec<f64> {
+    (0..=20).map(|i| 50_000.0 + 10_000.0 * i as f64).collect()
+}
+
+/// The pretensions of the paper's search: 0…20 mm in 1 mm steps (21 values), m.
+pub fn default_pretension_grid_m() -> Vec<f64> {
+    (0..=20).map(|i| i as f64 * 1e-3).collect()
+}
+
+/// One point of the design search.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DesignPoint {
+    /// Spring rate, N/m.
+    pub spring_n_per_m: f64,
+    /// Pretension, m.
+    pub pretension_m: f64,
+    /// Peak actuator power `max |T φ̇|`, W.
+    pub peak_power_w: f64,
+}
+
+/// The peak actuator power over a `(k, P)` grid (Eq. 4, Fig. 3).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignSearch {
+    /// The grid axes: spring rates (N/m) and pretensions (m).
+    pub spring_n_per_m: Vec<f64>,
+    pub pretension_m: Vec<f64>,
+    /// Row-major `[k][P]`: the summary at each grid point.
+    pub points: Vec<StrideSummary>,
+    /// The best reachable point (every sample reachable), if any.
+    pub best: Option<DesignPoint>,
+    /// For each spring rate, the best reachable pretension (None if none is reachable).
+    pub per_spring_minimum: Vec<Option<DesignPoint>>,
+    /// Direct-drive peak power `max |τ θ̇|`, W (the same for every point).
+    pub direct_peak_power_w: f64,
+}
+
+impl DesignSearch {
+    /// The summary at spring index `i`, pretension index `j`.
+    pub fn at(&self, i: usize, j: usize) -> &StrideSummary {
+        &self.points[i * self.pretension_m.len() + j]
+    }
+    /// Row-major `[k][P]` peak powers, W.
+    pub fn peak_power_w(&self) -> Vec<f64> {
+        self.points.iter().map(|s| s.peak_power_w).collect()
+    }
+    /// Row-major `[k][P]` reachability (every sample reachable).
+    pub fn reachable(&self) -> Vec<bool> {
+        self.points.iter().map(StrideSummary::all_reachable).collect()
+    }
+    /// The grid as CSV: one row per point, SI units with the unit in each header.
+    pub fn to_csv(&self) -> String {
+        let mut s = String::from(
+            "spring_n_per_m,pretension_m,peak_power_w,positive_energy_j,net_energy_j,phi_min_rad,phi_max_rad,peak_phi_velocity_rad_s,all_reachable,direct_peak_power_w\n",
+        );
+        for (i, k) in self.spring_n_per_m.iter().enumerate() {
+            for (j, p) in self.pretension_m.iter().enumerate() {
+                let r = self.at(i, j);
+                s.push_str(&format!(
+                    "{k},{p},{},{},{},{},{},{},{},{}\n",
+                    r.peak_power_w,
+                    r.positive_energy_j,
+                    r.net_energy_j,
+                    r.phi_min_rad,
+                    r.phi_max_rad,
+                    r.peak_phi_velocity_rad_s,
+                    r.all_reachable(),
+                    r.direct_peak_power_w
+                ));
+            }
+        }
+        s
+    }
+}
+
+/// Eq. 4: the peak actuator power for every `(k, P)` of the grids, with the best reachable point
+/// and the per-`k` minima. `lever_m`, `linkage_m` fix the linkage; the gait must be scaled.
+pub fn design_search(
+    gait: &GaitCycle,
+    lever_m: f64,
+    linkage_m: f64,
+    spring_grid_n_per_m: &[f64],
+    pretension_grid_m: &[f64],
+) -> Result<DesignSearch, SearchError> {
+    for (field, len) in [
+        ("spring_grid_n_per_m", spring_grid_n_per_m.len()),
+        ("pretension_grid_m", pretension_grid_m.len()),
+    ] {
+        if !(1..=MAX_GRID_POINTS).contains(&len) {
+            return Err(SearchError::GridSize { field, len, max: MAX_GRID_POINTS });
+        }
+    }
+    let inp = Input::new(gait)?;
+    let mut macs = Vec::with_capacity(spring_grid_n_per_m.len());
+    for &k in spring_grid_n_per_m {
+        macs.push(Maccepa::new(super::MaccepaParams { lever_m, linkage_m, spring_n_per_m: k })?);
+    }
+    for &p in pretension_grid_m {
+        macs[0].check_pretension(p)?;
+    }
+    let mut buf = Buffers::new(inp.tau.len());
+    let mut points = Vec::with_capacity(macs.len() * pretension_grid_m.len());
+    let mut per_spring_minimum = Vec::with_capacity(macs.len());
+    let mut best: Option<DesignPoint> = None;
+    for (mac, &k) in macs.iter().zip(spring_grid_n_per_m) {
+        let mut row_best: Option<DesignPoint> = None;
+        for &p in pretension_grid_m {
+            let s = analyse(&mac.at(p)?, &inp, &mut buf)?;
+            if s.all_reachable() && row_best.is_none_or(|b| s.peak_power_w < b.peak_power_w) {
+                row_best = Some(DesignPoint {
+                    spring_n_per_m: k,
+                    pretension_m: p,
+                    peak_power_w: s.peak_power_w,
+                });
+            }
+            points.push(s);
+        }
+        if let Some(r) = row_best
+            && best.is_none_or(|b| r.peak_power_w < b.peak_power_w)
+        {
+            best = Some(r);
+        }
+        per_spring_minimum.push(row_best);
+    }
+    Ok(DesignSearch {
+        spring_n_per_m: spring_grid_n_per_m.to_vec(),
+        pretension_m: pretension_grid_m.to_vec(),
+        points,
+        best,
+        per_spring_minimum,
+        direct_peak_power_w: inp.direct_peak,
+    })
+}
+
+#[cfg(test)]
+mod tests;
