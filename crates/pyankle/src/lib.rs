@@ -11,6 +11,7 @@ mod gait;
 mod util;
 
 // --- MACCEPA and motor bindings (issue 3): `mod maccepa;` ---
+mod maccepa;
 
 // --- parallel spring and cam bindings (issue 4): `mod spring;` ---
 
@@ -23,6 +24,7 @@ fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     gait::register(m)?;
 
     // issue 3: maccepa::register(m)?;
+    maccepa::register(m)?;
 
     // issue 4: spring::register(m)?;
 

@@ -25,6 +25,7 @@ from ._pyankle import (
 )
 
 # --- MACCEPA and motor (issue 3) ---
+from ._pyankle import DesignSearch, Maccepa, MaccepaStride, maccepa_design_search, maccepa_stride
 
 # --- parallel spring and cam (issue 4) ---
 
@@ -40,6 +41,11 @@ __all__ = [
     "SolverError",
     "__version__",
     # --- issue 3 names ---
+    "DesignSearch",
+    "Maccepa",
+    "MaccepaStride",
+    "maccepa_design_search",
+    "maccepa_stride",
     # --- issue 4 names ---
     # --- issue 5 names ---
 ]

@@ -1,0 +1,614 @@
+//! `Maccepa`, `MaccepaStride`, `DesignSearch`, `maccepa_stride`, `maccepa_design_search`
+//! (`ankle_core::maccepa`). Thin: argument conversion, numpy broadcasting, GIL release, errors.
+
+use crate::errors::{OutOfReachError, ParameterError, gait_err};
+use crate::gait::GaitCycle;
+use crate::util::{readonly, readonly_bool};
+use ankle_core::maccepa::{
+    self as core, DesignSearch as CoreSearch, InverseError, Maccepa as Core, MaccepaParams,
+    MaccepaStride as CoreStride, PretensionSolveError, SearchError, StrideError,
+};
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyFloat;
+
+fn param_err(e: impl std::fmt::Display) -> PyErr {
+    ParameterError::new_err(e.to_string())
+}
+
+fn stride_err(e: StrideError) -> PyErr {
+    match e {
+        StrideError::NotScaled { .. } => gait_err(e),
+        _ => param_err(e),
+    }
+}
+
+/// Numpy-broadcast float inputs, flattened, with the output shape (None: all scalars → float).
+pub(crate) struct Broadcast {
+    pub cols: Vec<Vec<f64>>,
+    pub shape: Option<Vec<usize>>,
+}
+
+pub(crate) fn broadcast(py: Python<'_>, args: &[&Bound<'_, PyAny>]) -> PyResult<Broadcast> {
+    let np = py.import("numpy")?;
+    let mut arrays = Vec::with_capacity(args.len());
+    let mut all_scalar = true;
+    for a in args {
+        let arr = np.call_method1("asarray", (a, "float64"))?;
+        if arr.getattr("ndim")?.extract::<usize>()? > 0 {
+            all_scalar = false;
+        }
+        arrays.push(arr);
+    }
+    let b = np.call_method1("broadcast_arrays", pyo3::types::PyTuple::new(py, &arrays)?)?;
+    let mut cols = Vec::with_capacity(args.len());
+    let mut shape = Vec::new();
+    for item in b.try_iter()? {
+        let c = np.call_method1("ascontiguousarray", (item?,))?;
+        let ro: PyReadonlyArrayDyn<'_, f64> = c.extract()?;
+        shape = ro.shape().to_vec();
+        cols.push(ro.as_slice()?.to_vec());
+    }
+    Ok(Broadcast { cols, shape: (!all_scalar).then_some(shape) })
+}
+
+/// A float if the inputs were scalars, else a new array of `shape`.
+pub(crate) fn shaped<'py>(
+    py: Python<'py>,
+    v: Vec<f64>,
+    shape: &Option<Vec<usize>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    match shape {
+        None => Ok(PyFloat::new(py, v[0]).into_any()),
+        Some(s) => Ok(PyArray1::from_vec(py, v).reshape(s.clone())?.into_any()),
+    }
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum OutOfReach {
+    Raise,
+    Nan,
+    Clip,
+}
+
+/// The MACCEPA ankle actuator (Flynn et al., Eqs 1–3). Lengths in m, spring rate in N/m;
+/// torques in N·m (absolute, not per kg), angles in rad, pretension in m.
+///
+/// The defaults are the CYBERLEGs Alpha ankle with *inferred* lengths A = 0.100 m, B = 0.070 m
+/// (Table 1 of the paper is garbled) and the paper's k = 130 000 N/m.
+#[pyclass(name = "Maccepa", module = "pyankle", frozen)]
+#[derive(Debug, Clone)]
+pub struct Maccepa {
+    pub inner: Core,
+}
+
+impl Maccepa {
+    fn checked_p(&self, ps: &[f64]) -> PyResult<()> {
+        for &p in ps {
+            self.inner.check_pretension(p).map_err(param_err)?;
+        }
+        Ok(())
+    }
+
+    fn map2<'py>(
+        &self,
+        py: Python<'py>,
+        alpha_rad: &Bound<'py, PyAny>,
+        pretension_m: &Bound<'py, PyAny>,
+        f: fn(&Core, f64, f64) -> f64,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let b = broadcast(py, &[alpha_rad, pretension_m])?;
+        self.checked_p(&b.cols[1])?;
+        let m = self.inner;
+        let (a, p) = (&b.cols[0], &b.cols[1]);
+        let out = py.detach(|| a.iter().zip(p).map(|(&a, &p)| f(&m, a, p)).collect());
+        shaped(py, out, &b.shape)
+    }
+}
+
+#[pymethods]
+impl Maccepa {
+    /// Validates the geometry; raises ParameterError naming the field, value and limit
+    /// (lengths and rate > 0, lever_m / linkage_m < 1).
+    /// (The defaults equal `ankle_core::maccepa::DEFAULT_*`; a test checks it.)
+    #[new]
+    #[pyo3(signature = (lever_m=0.07, linkage_m=0.1, spring_n_per_m=130000.0))]
+    fn new(lever_m: f64, linkage_m: f64, spring_n_per_m: f64) -> PyResult<Self> {
+        Core::new(MaccepaParams { lever_m, linkage_m, spring_n_per_m })
+            .map(|inner| Self { inner })
+            .map_err(param_err)
+    }
+
+    /// Lever (moment-arm) length B, m.
+    #[getter]
+    fn lever_m(&self) -> f64 {
+        self.inner.params().lever_m
+    }
+    /// Linkage length A, m.
+    #[getter]
+    fn linkage_m(&self) -> f64 {
+        self.inner.params().linkage_m
+    }
+    /// Main spring rate k, N/m.
+    #[getter]
+    fn spring_n_per_m(&self) -> f64 {
+        self.inner.params().spring_n_per_m
+    }
+    /// Largest accepted pretension A + B, m.
+    #[getter]
+    fn max_pretension_m(&self) -> f64 {
+        self.inner.max_pretension_m()
+    }
+
+    /// Joint torque T(α, P) = C·f, N·m (Eq. 1). Floats or arrays (broadcast); same shape out.
+    fn torque<'py>(
+        &self,
+        py: Python<'py>,
+        alpha_rad: &Bound<'py, PyAny>,
+        pretension_m: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        self.map2(py, alpha_rad, pretension_m, Core::torque)
+    }
+
+    /// Stiffness K = dT/dα, N·m/rad (closed form).
+    fn stiffness<'py>(
+        &self,
+        py: Python<'py>,
+        alpha_rad: &Bound<'py, PyAny>,
+        pretension_m: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        self.map2(py, alpha_rad, pretension_m, Core::stiffness)
+    }
+
+    /// Spring energy U = k (P + A + B − C)² / 2, J (T = dU/dα).
+    fn energy<'py>(
+        &self,
+        py: Python<'py>,
+        alpha_rad: &Bound<'py, PyAny>,
+        pretension_m: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        self.map2(py, alpha_rad, pretension_m, Core::energy)
+    }
+
+    /// Spring force F_k = k (P + A + B − C), N (Eq. 15).
+    fn spring_force_n<'py>(
+        &self,
+        py: Python<'py>,
+        alpha_rad: &Bound<'py, PyAny>,
+        pretension_m: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        self.map2(py, alpha_rad, pretension_m, Core::spring_force_n)
+    }
+
+    /// Joint-to-slider distance C(α), m (Eq. 2).
+    fn shaft_length_m<'py>(
+        &self,
+        py: Python<'py>,
+        alpha_rad: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let b = broadcast(py, &[alpha_rad])?;
+        let m = self.inner;
+        let out = b.cols[0].iter().map(|&a| m.shaft_length_m(a)).collect();
+        shaped(py, out, &b.shape)
+    }
+
+    /// (α*, T_max): the lever angle (rad) where the torque peaks and the peak torque (N·m).
+    /// T rises on [0, α*] and falls after it. Floats or arrays of pretension (m).
+    fn peak<'py>(
+        &self,
+        py: Python<'py>,
+        pretension_m: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let b = broadcast(py, &[pretension_m])?;
+        self.checked_p(&b.cols[0])?;
+        let m = self.inner;
+        let ps = &b.cols[0];
+        let (a, t): (Vec<f64>, Vec<f64>) = py.detach(|| {
+            ps.iter()
+                .map(|&p| {
+                    let pk = m.peak(p).expect("checked above");
+                    (pk.alpha_rad, pk.torque_nm)
+                })
+                .unzip()
+        });
+        Ok((shaped(py, a, &b.shape)?, shaped(py, t, &b.shape)?))
+    }
+
+    /// Lever angle α (rad) on the rising branch [−α*, α*] with T(α, P) = τ (N·m), to 1e-12 rad.
+    ///
+    /// `out_of_reach` picks what a target beyond ±T_max(P) gives: "raise" (OutOfReachError
+    /// naming the target and the reach), "nan", or "clip" (±α*). Non-finite targets always raise
+    /// ParameterError.
+    #[pyo3(signature = (torque_nm, pretension_m, out_of_reach="raise"))]
+    fn inverse<'py>(
+        &self,
+        py: Python<'py>,
+        torque_nm: &Bound<'py, PyAny>,
+        pretension_m: &Bound<'py, PyAny>,
+        out_of_reach: &str,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let mode = match out_of_reach {
+            "raise" => OutOfReach::Raise,
+            "nan" => OutOfReach::Nan,
+            "clip" => OutOfReach::Clip,
+            other => {
+                return Err(ParameterError::new_err(format!(
+                    "out_of_reach = {other:?} is not one of \"raise\", \"nan\", \"clip\""
+                )));
+            }
+        };
+        let b = broadcast(py, &[torque_nm, pretension_m])?;
+        self.checked_p(&b.cols[1])?;
+        let m = self.inner;
+        let (t, p) = (&b.cols[0], &b.cols[1]);
+        let res: Result<Vec<f64>, InverseError> = py.detach(|| {
+            let mut cache: Option<core::MaccepaAt> = None;
+            t.iter()
+                .zip(p)
+                .map(|(&tau, &p)| {
+                    let at = match cache {
+                        Some(at) if at.pretension_m() == p => at,
+                        _ => {
+                            let at = m.at(p)?;
+                            cache = Some(at);
+                            at
+                        }
+                    };
+                    match at.inverse(tau) {
+                        Err(InverseError::OutOfReach { .. }) if mode == OutOfReach::Nan => {
+                            Ok(f64::NAN)
+                        }
+                        Err(InverseError::OutOfReach { .. }) if mode == OutOfReach::Clip => {
+                            Ok(at.peak().alpha_rad.copysign(tau))
+                        }
+                        r => r,
+                    }
+                })
+                .collect()
+        });
+        match res {
+            Ok(v) => shaped(py, v, &b.shape),
+            Err(e @ InverseError::OutOfReach { .. }) => {
+                Err(OutOfReachError::new_err(e.to_string()))
+            }
+            Err(e) => Err(param_err(e)),
+        }
+    }
+
+    /// The pretension P (m) that gives torque τ (N·m) at lever angle α (rad), for the
+    /// pretension motor. Raises OutOfReachError when no P in [0, A + B] on the rising branch
+    /// does (α = 0, opposite signs, too much torque), ParameterError for non-finite input.
+    fn pretension_for<'py>(
+        &self,
+        py: Python<'py>,
+        torque_nm: &Bound<'py, PyAny>,
+        alpha_rad: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let b = broadcast(py, &[torque_nm, alpha_rad])?;
+        let m = self.inner;
+        let (t, a) = (&b.cols[0], &b.cols[1]);
+        let res: Result<Vec<f64>, PretensionSolveError> =
+            py.detach(|| t.iter().zip(a).map(|(&t, &a)| m.pretension_for(t, a)).collect());
+        match res {
+            Ok(v) => shaped(py, v, &b.shape),
+            Err(e @ PretensionSolveError::NotFinite { .. }) => Err(param_err(e)),
+            Err(e) => Err(OutOfReachError::new_err(e.to_string())),
+        }
+    }
+
+    /// The actuator tracking a scaled gait's ankle torque at one pretension (m); see
+    /// `maccepa_stride`.
+    fn stride(
+        &self,
+        py: Python<'_>,
+        gait: PyRef<'_, GaitCycle>,
+        pretension_m: f64,
+    ) -> PyResult<MaccepaStride> {
+        let g = &gait.inner;
+        let m = self.inner;
+        py.detach(|| m.stride(g, pretension_m))
+            .map(|inner| MaccepaStride { inner })
+            .map_err(stride_err)
+    }
+
+    fn __repr__(&self) -> String {
+        let p = self.inner.params();
+        format!(
+            "Maccepa(lever_m={}, linkage_m={}, spring_n_per_m={})",
+            p.lever_m, p.linkage_m, p.spring_n_per_m
+        )
+    }
+}
+
+/// One stride of the MACCEPA tracking a gait (per-sample arrays in SI units, and the summary).
+/// Torques and powers are absolute (N·m, W), for the gait's body mass.
+#[pyclass(name = "MaccepaStride", module = "pyankle", frozen)]
+#[derive(Debug)]
+pub struct MaccepaStride {
+    inner: CoreStride,
+}
+
+#[pymethods]
+impl MaccepaStride {
+    /// Time since heel strike, s.
+    #[getter]
+    fn time_s<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly(py, &self.inner.time_s)
+    }
+    /// Ankle angle θ, rad (dorsiflexion positive).
+    #[getter]
+    fn theta_rad<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly(py, &self.inner.theta_rad)
+    }
+    /// Ankle velocity θ̇, rad/s.
+    #[getter]
+    fn theta_velocity_rad_s<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly(py, &self.inner.theta_velocity_rad_s)
+    }
+    /// Desired ankle torque τ from the gait, N·m.
+    #[getter]
+    fn desired_torque_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly(py, &self.inner.desired_torque_nm)
+    }
+    /// Lever angle relative to the foot α, rad.
+    #[getter]
+    fn alpha_rad<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly(py, &self.inner.alpha_rad)
+    }
+    /// Lever angle relative to the shank φ = θ + α, rad.
+    #[getter]
+    fn phi_rad<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly(py, &self.inner.phi_rad)
+    }
+    /// φ̇, rad/s.
+    #[getter]
+    fn phi_velocity_rad_s<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly(py, &self.inner.phi_velocity_rad_s)
+    }
+    /// Delivered torque T(α), N·m (= desired where reachable, ±T_max where saturated).
+    #[getter]
+    fn torque_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly(py, &self.inner.torque_nm)
+    }
+    /// Actuator power T·φ̇, W.
+    #[getter]
+    fn actuator_power_w<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly(py, &self.inner.actuator_power_w)
+    }
+    /// Direct-drive power τ·θ̇, W.
+    #[getter]
+    fn direct_power_w<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly(py, &self.inner.direct_power_w)
+    }
+    /// Whether each sample's torque is within ±T_max(P).
+    #[getter]
+    fn reachable<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        readonly_bool(py, &self.inner.reachable)
+    }
+    /// Pretension, m.
+    #[getter]
+    fn pretension_m(&self) -> f64 {
+        self.inner.summary.pretension_m
+    }
+    /// max |T·φ̇|, W (Eq. 4's objective).
+    #[getter]
+    fn peak_power_w(&self) -> f64 {
+        self.inner.summary.peak_power_w
+    }
+    /// Positive actuator energy per stride, J.
+    #[getter]
+    fn positive_energy_j(&self) -> f64 {
+        self.inner.summary.positive_energy_j
+    }
+    /// Net actuator energy per stride, J (= the joint's net work when all reachable).
+    #[getter]
+    fn net_energy_j(&self) -> f64 {
+        self.inner.summary.net_energy_j
+    }
+    /// Smallest φ, rad.
+    #[getter]
+    fn phi_min_rad(&self) -> f64 {
+        self.inner.summary.phi_min_rad
+    }
+    /// Largest φ, rad.
+    #[getter]
+    fn phi_max_rad(&self) -> f64 {
+        self.inner.summary.phi_max_rad
+    }
+    /// max |φ̇|, rad/s.
+    #[getter]
+    fn peak_phi_velocity_rad_s(&self) -> f64 {
+        self.inner.summary.peak_phi_velocity_rad_s
+    }
+    /// Direct drive max |τ·θ̇|, W.
+    #[getter]
+    fn direct_peak_power_w(&self) -> f64 {
+        self.inner.summary.direct_peak_power_w
+    }
+    /// Direct drive positive energy per stride, J.
+    #[getter]
+    fn direct_positive_energy_j(&self) -> f64 {
+        self.inner.summary.direct_positive_energy_j
+    }
+    /// Direct drive max |θ̇|, rad/s.
+    #[getter]
+    fn direct_peak_velocity_rad_s(&self) -> f64 {
+        self.inner.summary.direct_peak_velocity_rad_s
+    }
+    /// Number of samples beyond ±T_max(P).
+    #[getter]
+    fn unreachable_samples(&self) -> usize {
+        self.inner.summary.unreachable_samples
+    }
+    /// Whether every sample is reachable.
+    #[getter]
+    fn all_reachable(&self) -> bool {
+        self.inner.summary.all_reachable()
+    }
+    fn __len__(&self) -> usize {
+        self.inner.time_s.len()
+    }
+    fn __repr__(&self) -> String {
+        let s = &self.inner.summary;
+        format!(
+            "MaccepaStride(pretension_m={}, peak_power_w={:.1}, direct_peak_power_w={:.1}, all_reachable={})",
+            s.pretension_m,
+            s.peak_power_w,
+            s.direct_peak_power_w,
+            if s.all_reachable() { "True" } else { "False" }
+        )
+    }
+}
+
+/// The Eq. 4 design search over a (k, P) grid. 2-D arrays are indexed [k, P].
+#[pyclass(name = "DesignSearch", module = "pyankle", frozen)]
+#[derive(Debug)]
+pub struct DesignSearch {
+    inner: CoreSearch,
+}
+
+impl DesignSearch {
+    fn grid<'py>(
+        &self,
+        py: Python<'py>,
+        f: impl Fn(&core::StrideSummary) -> f64,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let v: Vec<f64> = self.inner.points.iter().map(f).collect();
+        let a = PyArray1::from_vec(py, v)
+            .reshape(vec![self.inner.spring_n_per_m.len(), self.inner.pretension_m.len()])?;
+        a.readwrite().make_nonwriteable();
+        Ok(a)
+    }
+}
+
+#[pymethods]
+impl DesignSearch {
+    /// Spring rates of the grid, N/m.
+    #[getter]
+    fn spring_n_per_m<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly(py, &self.inner.spring_n_per_m)
+    }
+    /// Pretensions of the grid, m.
+    #[getter]
+    fn pretension_m<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly(py, &self.inner.pretension_m)
+    }
+    /// Peak actuator power max |T·φ̇|, W, shape (len(k), len(P)) (Fig. 3's surface).
+    #[getter]
+    fn peak_power_w<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        self.grid(py, |s| s.peak_power_w)
+    }
+    /// Positive actuator energy per stride, J, shape (len(k), len(P)).
+    #[getter]
+    fn positive_energy_j<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        self.grid(py, |s| s.positive_energy_j)
+    }
+    /// Peak lever velocity max |φ̇|, rad/s, shape (len(k), len(P)).
+    #[getter]
+    fn peak_phi_velocity_rad_s<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        self.grid(py, |s| s.peak_phi_velocity_rad_s)
+    }
+    /// Whether every sample is reachable, shape (len(k), len(P)).
+    #[getter]
+    fn reachable<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<bool>>> {
+        let v = self.inner.reachable();
+        let a = PyArray1::from_vec(py, v)
+            .reshape(vec![self.inner.spring_n_per_m.len(), self.inner.pretension_m.len()])?;
+        a.readwrite().make_nonwriteable();
+        Ok(a)
+    }
+    /// The best reachable point (spring_n_per_m, pretension_m, peak_power_w), or None.
+    #[getter]
+    fn best(&self) -> Option<(f64, f64, f64)> {
+        self.inner.best.map(|b| (b.spring_n_per_m, b.pretension_m, b.peak_power_w))
+    }
+    /// For each k, the pretension (m) of the lowest reachable peak power; NaN where no
+    /// pretension of that k reaches every sample (see `reachable`).
+    #[getter]
+    fn per_spring_best_pretension_m<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let v: Vec<f64> = self
+            .inner
+            .per_spring_minimum
+            .iter()
+            .map(|m| m.map_or(f64::NAN, |m| m.pretension_m))
+            .collect();
+        crate::util::readonly_vec(py, v)
+    }
+    /// For each k, the lowest reachable peak power, W; NaN where none is reachable.
+    #[getter]
+    fn per_spring_min_power_w<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let v: Vec<f64> = self
+            .inner
+            .per_spring_minimum
+            .iter()
+            .map(|m| m.map_or(f64::NAN, |m| m.peak_power_w))
+            .collect();
+        crate::util::readonly_vec(py, v)
+    }
+    /// Direct-drive peak power max |τ·θ̇|, W.
+    #[getter]
+    fn direct_peak_power_w(&self) -> f64 {
+        self.inner.direct_peak_power_w
+    }
+    /// The grid as CSV text (one row per point, SI units in the headers).
+    fn to_csv(&self) -> String {
+        self.inner.to_csv()
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "DesignSearch({} x {} points, best={})",
+            self.inner.spring_n_per_m.len(),
+            self.inner.pretension_m.len(),
+            self.best().map_or("None".to_string(), |(k, p, w)| format!("({k}, {p}, {w:.1})"))
+        )
+    }
+}
+
+/// The MACCEPA tracking the ankle torque of a gait scaled to a body mass (N·m), at pretension
+/// `pretension_m` (m): α(t), φ = θ + α, φ̇, power T·φ̇ next to the direct drive τ·θ̇.
+/// Raises GaitDataError for a per-kg gait, ParameterError for a bad pretension.
+#[pyfunction]
+fn maccepa_stride(
+    py: Python<'_>,
+    maccepa: PyRef<'_, Maccepa>,
+    gait: PyRef<'_, GaitCycle>,
+    pretension_m: f64,
+) -> PyResult<MaccepaStride> {
+    maccepa.stride(py, gait, pretension_m)
+}
+
+/// Eq. 4 / Fig. 3: the peak actuator power over the (k, P) grid for the linkage (lever_m,
+/// linkage_m, m), on a gait scaled to a body mass. Defaults: k = 50…250 kN/m in 10 kN/m steps,
+/// P = 0…20 mm in 1 mm steps (given in N/m and m). Releases the GIL.
+#[pyfunction]
+#[pyo3(signature = (gait, lever_m=0.07, linkage_m=0.1, k_grid_n_per_m=None, p_grid_m=None))]
+fn maccepa_design_search(
+    py: Python<'_>,
+    gait: PyRef<'_, GaitCycle>,
+    lever_m: f64,
+    linkage_m: f64,
+    k_grid_n_per_m: Option<Vec<f64>>,
+    p_grid_m: Option<Vec<f64>>,
+) -> PyResult<DesignSearch> {
+    let ks = k_grid_n_per_m.unwrap_or_else(core::default_spring_grid_n_per_m);
+    let ps = p_grid_m.unwrap_or_else(core::default_pretension_grid_m);
+    let g = &gait.inner;
+    py.detach(|| core::design_search(g, lever_m, linkage_m, &ks, &ps))
+        .map(|inner| DesignSearch { inner })
+        .map_err(|e| match e {
+            SearchError::Stride(s) => stride_err(s),
+            e => param_err(e),
+        })
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Maccepa>()?;
+    m.add_class::<MaccepaStride>()?;
+    m.add_class::<DesignSearch>()?;
+    m.add_function(wrap_pyfunction!(maccepa_stride, m)?)?;
+    m.add_function(wrap_pyfunction!(maccepa_design_search, m)?)?;
+    Ok(())
+}
