@@ -34,6 +34,7 @@ pub mod interp;
 
 // --- MACCEPA actuator and motor (issue 3) ---
 pub mod maccepa;
+pub mod motor;
 
 // --- parallel spring, cam, bench analysis (issue 4) ---
 

@@ -119,6 +119,8 @@ impl StrideSummary {
 /// The per-sample trajectories of one stride (see the module docs). SI units.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MaccepaStride {
+    /// Stride duration (the period of every trajectory), s.
+    pub stride_s: f64,
     /// Time since heel strike, s.
     pub time_s: Vec<f64>,
     /// Ankle angle `θ`, rad; velocity `θ̇`, rad/s; desired torque `τ`, N·m (from the gait).
@@ -263,6 +265,7 @@ impl Maccepa {
         let power = torque.iter().zip(&phi_dot).map(|(t, w)| t * w).collect();
         let direct = inp.tau.iter().zip(&inp.theta_dot).map(|(t, w)| t * w).collect();
         Ok(MaccepaStride {
+            stride_s: inp.stride_s,
             time_s: inp.time,
             theta_rad: inp.theta,
             theta_velocity_rad_s: inp.theta_dot,

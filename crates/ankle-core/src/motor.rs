@@ -1,0 +1,393 @@
+//! DC motor behind a gearbox: what an output trajectory asks of the motor (Flynn et al. §2.1.1,
+//! the second half of the ankle simulations, and §3.1).
+//!
+//! # Model (SI: rad/s, N·m, A, V, W, kg·m²)
+//! For an output (joint-side) speed `ω`, torque `T` and acceleration `ω̇`, through a gearbox of
+//! ratio `N` (motor turns per output turn) and efficiency `η`, driven by a DC motor with torque
+//! constant `k_t` (= back-EMF constant `k_e` in SI units), winding resistance `R` and rotor
+//! inertia `J`:
+//! * motor speed `ω_m = N ω`;
+//! * load torque at the motor `τ_L = T / (N η)` when the motor drives the load (`T ω ≥ 0`), and
+//!   `τ_L = T η / N` when the load back-drives the motor (`T ω < 0`): the gearbox loses `1 − η` of
+//!   the power in both directions;
+//! * motor torque `τ_m = τ_L + J N ω̇` (rotor inertia; the gearbox's own inertia is neglected);
+//! * current `I = τ_m / k_t`; terminal voltage `V = R I + k_t ω_m`;
+//! * electrical power `P_e = V I = R I² + τ_m ω_m` (copper losses plus mechanical power).
+//!
+//! Neglected: no-load (friction) current, winding inductance (`L dI/dt`), iron losses, driver
+//! losses, and temperature dependence of `R`. Feasibility of a trajectory is checked against each
+//! limit separately: peak `|I|` against the peak current (driver or motor), RMS `I` over the stride
+//! against the nominal (max. continuous) current, peak `|ω_m|` against the maximum speed, and peak
+//! `|V|` against the supply voltage.
+//!
+//! # The three drives the paper compares (§2.1.1, Fig. 6; §3.1)
+//! Flynn et al. simulate "a high power motor (200W) and low gear ratio (14:1)", "a high power
+//! motor, with a higher gearbox ratio (86:1)", and the one built, "a low power (60W) motor with a
+//! high (86:1) gearbox"; §3.1 names it a Maxon RE30 with an 86:1 planetary and a 10:1 hypoid final
+//! stage (Table 1's "860:1" is 86 × 10), and Fig. 13 names the 200 W motor a Maxon EC-4pole 30.
+//! We read the 14:1 and 86:1 ratios as the planetary stage, with the same 10:1 hypoid after it
+//! (our interpretation: the hypoid is part of the foot mechanism).
+//!
+//! Datasheet values (no internet here: these are maxon catalogue values as recalled, to be
+//! checked against the current datasheets before hardware decisions):
+//! * **Maxon RE 30, Ø30 mm, graphite brushes, 60 W, 24 V, order no. 310007** (maxon catalogue):
+//!   `k_t` = 25.9 mN·m/A, `R` = 0.611 Ω, `J` = 33.3 g·cm², nominal (max. continuous) current
+//!   3.44 A, max. permissible speed 12 000 rpm.
+//! * **Maxon EC-4pole 30, Ø30 mm, brushless, 200 W, 48 V winding** (a representative choice: the
+//!   paper does not give the winding): `k_t` = 28.7 mN·m/A, `R` = 0.386 Ω (phase to phase),
+//!   `J` = 33.3 g·cm², nominal current 4.6 A, max. permissible speed 25 000 rpm.
+//! * **Maxon GP 32 C planetary** (maxon catalogue max. efficiency): 14:1 (2 stages) η = 0.75;
+//!   86:1 (3 stages) η = 0.70.
+//! * **10:1 hypoid final stage**: custom (§3.1); η = 0.90 is a representative hypoid-gear
+//!   efficiency, not a published figure.
+//! * **Peak current 25 A and supply 24 V / 48 V**: the main motor's driver is a maxon EPOS2 70/10
+//!   (§3.3; 10 A continuous, 25 A peak, 11–70 V supply); the supply voltage is each motor's
+//!   nominal voltage (the paper does not state it).
+
+use crate::interp::{InterpError, PeriodicSpline};
+use crate::maccepa::MaccepaStride;
+
+const RPM: f64 = std::f64::consts::PI / 30.0;
+
+/// A DC motor (brushed, or brushless treated as its DC equivalent). SI units.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DcMotor {
+    /// Torque constant `k_t`, N·m/A (= back-EMF constant, V·s/rad).
+    pub torque_constant_nm_per_a: f64,
+    /// Terminal resistance `R`, Ω.
+    pub resistance_ohm: f64,
+    /// Rotor inertia `J`, kg·m².
+    pub rotor_inertia_kg_m2: f64,
+    /// Nominal (max. continuous, thermal) current, A.
+    pub nominal_current_a: f64,
+    /// Peak current (driver or motor limit), A.
+    pub peak_current_a: f64,
+    /// Maximum permissible speed, rad/s.
+    pub max_speed_rad_s: f64,
+    /// Supply voltage, V.
+    pub supply_voltage_v: f64,
+}
+
+/// A gearbox between motor and output.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gearbox {
+    /// Ratio `N`: motor turns per output turn (> 0; 860 for 86:1 then 10:1).
+    pub ratio: f64,
+    /// Efficiency `η` in (0, 1], the same in both power directions.
+    pub efficiency: f64,
+}
+
+/// Why a motor or gearbox was refused, or a trajectory could not be evaluated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MotorError {
+    /// A motor parameter or the gear ratio is not finite and positive (inertia may be 0).
+    #[error("motor {field} = {value} is out of range: must be finite and {limit}")]
+    OutOfRange { field: &'static str, value: f64, limit: &'static str },
+    /// The trajectory's arrays differ in length or are too short.
+    #[error("motor trajectory: {field} has {got} samples, expected {expected}")]
+    Length { field: &'static str, got: usize, expected: usize },
+    /// A trajectory sample is NaN or infinite.
+    #[error("motor trajectory: {field}[{index}] = {value} is not finite")]
+    NotFinite { field: &'static str, index: usize, value: f64 },
+    /// The acceleration could not be derived.
+    #[error("motor trajectory: {0}")]
+    Interp(#[from] InterpError),
+}
+
+/// A motor behind a gearbox, validated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Drive {
+    motor: DcMotor,
+    gearbox: Gearbox,
+}
+
+/// What one output sample asks of the motor. SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MotorSample {
+    /// Motor speed `ω_m = N ω`, rad/s.
+    pub speed_rad_s: f64,
+    /// Motor torque `τ_m`, N·m (load through the gearbox plus rotor inertia).
+    pub torque_nm: f64,
+    /// Current `I = τ_m / k_t`, A.
+    pub current_a: f64,
+    /// Terminal voltage `V = R I + k_t ω_m`, V.
+    pub voltage_v: f64,
+    /// Electrical power `V I`, W (negative = regenerating).
+    pub electrical_power_w: f64,
+    /// Copper losses `R I²`, W.
+    pub copper_loss_w: f64,
+    /// Mechanical power at the motor shaft `τ_m ω_m`, W.
+    pub mechanical_power_w: f64,
+}
+
+/// One limit checked over a trajectory: the demand, the limit, and whether it fits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limit {
+    /// The trajectory's demand (peak or RMS), in the limit's unit.
+    pub demand: f64,
+    /// The limit.
+    pub limit: f64,
+}
+
+impl Limit {
+    /// `demand ≤ limit`.
+    pub fn ok(&self) -> bool {
+        self.demand <= self.limit
+    }
+}
+
+/// A trajectory's demands on the motor, per sample and summarised.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotorTrajectory {
+    /// Per-sample motor demands.
+    pub samples: Vec<MotorSample>,
+    /// Peak `|I|` against the peak current, A.
+    pub peak_current: Limit,
+    /// RMS `I` over the stride against the nominal current, A.
+    pub rms_current: Limit,
+    /// Peak `|ω_m|` against the maximum speed, rad/s.
+    pub peak_speed: Limit,
+    /// Peak `|V|` against the supply voltage, V.
+    pub peak_voltage: Limit,
+    /// `Σ max(P_e, 0) Δt`, J (drawn from the supply, no regeneration credited).
+    pub electrical_energy_j: f64,
+    /// `Σ P_e Δt`, J (with regeneration).
+    pub net_electrical_energy_j: f64,
+    /// `Σ R I² Δt`, J.
+    pub copper_loss_j: f64,
+    /// Peak `|P_e|`, W.
+    pub peak_electrical_power_w: f64,
+}
+
+impl MotorTrajectory {
+    /// Whether every limit holds.
+    pub fn feasible(&self) -> bool {
+        self.peak_current.ok()
+            && self.rms_current.ok()
+            && self.peak_speed.ok()
+            && self.peak_voltage.ok()
+    }
+}
+
+impl Drive {
+    /// Validates both parts: `k_t`, `R`, currents, speed and supply finite and > 0, inertia
+    /// finite and ≥ 0, ratio finite and > 0, efficiency in (0, 1].
+    pub fn new(motor: DcMotor, gearbox: Gearbox) -> Result<Self, MotorError> {
+        let pos = "> 0";
+        for (field, value) in [
+            ("torque_constant_nm_per_a", motor.torque_constant_nm_per_a),
+            ("resistance_ohm", motor.resistance_ohm),
+            ("nominal_current_a", motor.nominal_current_a),
+            ("peak_current_a", motor.peak_current_a),
+            ("max_speed_rad_s", motor.max_speed_rad_s),
+            ("supply_voltage_v", motor.supply_voltage_v),
+            ("gear ratio", gearbox.ratio),
+        ] {
+            if !(value > 0.0 && value.is_finite()) {
+                return Err(MotorError::OutOfRange { field, value, limit: pos });
+            }
+        }
+        let j = motor.rotor_inertia_kg_m2;
+        if !(j >= 0.0 && j.is_finite()) {
+            return Err(MotorError::OutOfRange {
+                field: "rotor_inertia_kg_m2",
+                value: j,
+                limit: ">= 0",
+            });
+        }
+        let e = gearbox.efficiency;
+        if !(e > 0.0 && e <= 1.0) {
+            return Err(MotorError::OutOfRange {
+                field: "gear efficiency",
+                value: e,
+                limit: "in (0, 1]",
+            });
+        }
+        Ok(Self { motor, gearbox })
+    }
+
+    /// Maxon RE 30 60 W 24 V (310007) through a GP 32 C 86:1 planetary and the 10:1 hypoid: the
+    /// drive built into the CYBERLEGs Alpha ankle (§3.1). Values in the module docs.
+    pub fn re30_60w_86_and_10_to_1() -> Self {
+        Self::new(re30_60w_24v(), Gearbox { ratio: 860.0, efficiency: 0.70 * 0.90 })
+            .expect("shipped drive is valid (tested)")
+    }
+
+    /// Maxon EC-4pole 30 200 W (48 V winding, representative) through a GP 32 C 14:1 planetary and
+    /// the 10:1 hypoid: the paper's "high velocity system".
+    pub fn ec4pole30_200w_14_and_10_to_1() -> Self {
+        Self::new(ec4pole30_200w_48v(), Gearbox { ratio: 140.0, efficiency: 0.75 * 0.90 })
+            .expect("shipped drive is valid (tested)")
+    }
+
+    /// Maxon EC-4pole 30 200 W through a GP 32 C 86:1 planetary and the 10:1 hypoid.
+    pub fn ec4pole30_200w_86_and_10_to_1() -> Self {
+        Self::new(ec4pole30_200w_48v(), Gearbox { ratio: 860.0, efficiency: 0.70 * 0.90 })
+            .expect("shipped drive is valid (tested)")
+    }
+
+    /// The three drives the paper compares, with their names.
+    pub fn paper_drives() -> [(&'static str, Drive); 3] {
+        [
+            ("EC-4pole 30 200 W, 14:1 x 10:1", Self::ec4pole30_200w_14_and_10_to_1()),
+            ("EC-4pole 30 200 W, 86:1 x 10:1", Self::ec4pole30_200w_86_and_10_to_1()),
+            ("RE 30 60 W, 86:1 x 10:1", Self::re30_60w_86_and_10_to_1()),
+        ]
+    }
+
+    /// The motor.
+    pub fn motor(&self) -> DcMotor {
+        self.motor
+    }
+    /// The gearbox.
+    pub fn gearbox(&self) -> Gearbox {
+        self.gearbox
+    }
+
+    /// What output speed (rad/s), torque (N·m) and acceleration (rad/s²) ask of the motor.
+    /// Allocation-free; usable at 1 kHz.
+    #[inline]
+    pub fn sample(&self, speed_rad_s: f64, torque_nm: f64, accel_rad_s2: f64) -> MotorSample {
+        let (n, eta) = (self.gearbox.ratio, self.gearbox.efficiency);
+        let m = &self.motor;
+        let w = n * speed_rad_s;
+        let load = if torque_nm * speed_rad_s >= 0.0 {
+            torque_nm / (n * eta)
+        } else {
+            torque_nm * eta / n
+        };
+        let tau = load + m.rotor_inertia_kg_m2 * n * accel_rad_s2;
+        let i = tau / m.torque_constant_nm_per_a;
+        let v = m.resistance_ohm * i + m.torque_constant_nm_per_a * w;
+        MotorSample {
+            speed_rad_s: w,
+            torque_nm: tau,
+            current_a: i,
+            voltage_v: v,
+            electrical_power_w: v * i,
+            copper_loss_w: m.resistance_ohm * i * i,
+            mechanical_power_w: tau * w,
+        }
+    }
+
+    /// The motor's demands over a periodic trajectory (output speed, torque, acceleration, and
+    /// each sample's time weight in s, e.g. [`crate::GaitCycle::sample_weights_s`]).
+    pub fn trajectory(
+        &self,
+        speed_rad_s: &[f64],
+        torque_nm: &[f64],
+        accel_rad_s2: &[f64],
+        weights_s: &[f64],
+    ) -> Result<MotorTrajectory, MotorError> {
+        let n = speed_rad_s.len();
+        if n == 0 {
+            return Err(MotorError::Length { field: "speed_rad_s", got: 0, expected: 1 });
+        }
+        for (field, v) in [
+            ("speed_rad_s", speed_rad_s),
+            ("torque_nm", torque_nm),
+            ("accel_rad_s2", accel_rad_s2),
+            ("weights_s", weights_s),
+        ] {
+            if v.len() != n {
+                return Err(MotorError::Length { field, got: v.len(), expected: n });
+            }
+            if let Some((index, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+                return Err(MotorError::NotFinite { field, index, value });
+            }
+        }
+        let mut samples = Vec::with_capacity(n);
+        let (mut pi, mut i2, mut pw, mut pv, mut e, mut en, mut cu, mut pe) =
+            (0.0f64, 0.0, 0.0f64, 0.0f64, 0.0, 0.0, 0.0, 0.0f64);
+        let mut total_t = 0.0;
+        for k in 0..n {
+            let s = self.sample(speed_rad_s[k], torque_nm[k], accel_rad_s2[k]);
+            let dt = weights_s[k];
+            pi = pi.max(s.current_a.abs());
+            i2 += s.current_a * s.current_a * dt;
+            total_t += dt;
+            pw = pw.max(s.speed_rad_s.abs());
+            pv = pv.max(s.voltage_v.abs());
+            e += s.electrical_power_w.max(0.0) * dt;
+            en += s.electrical_power_w * dt;
+            cu += s.copper_loss_w * dt;
+            pe = pe.max(s.electrical_power_w.abs());
+            samples.push(s);
+        }
+        let m = &self.motor;
+        let rms = if total_t > 0.0 { (i2 / total_t).sqrt() } else { pi };
+        Ok(MotorTrajectory {
+            samples,
+            peak_current: Limit { demand: pi, limit: m.peak_current_a },
+            rms_current: Limit { demand: rms, limit: m.nominal_current_a },
+            peak_speed: Limit { demand: pw, limit: m.max_speed_rad_s },
+            peak_voltage: Limit { demand: pv, limit: m.supply_voltage_v },
+            electrical_energy_j: e,
+            net_electrical_energy_j: en,
+            copper_loss_j: cu,
+            peak_electrical_power_w: pe,
+        })
+    }
+
+    /// The motor driving a MACCEPA lever along a stride: output speed `φ̇`, torque `T`, and `φ̈`
+    /// from the periodic cubic spline through the `φ̇` samples.
+    pub fn for_maccepa_stride(&self, s: &MaccepaStride) -> Result<MotorTrajectory, MotorError> {
+        let accel = periodic_derivative(&s.time_s, &s.phi_velocity_rad_s, s.stride_s)?;
+        let weights = periodic_weights(&s.time_s, s.stride_s);
+        self.trajectory(&s.phi_velocity_rad_s, &s.torque_nm, &accel, &weights)
+    }
+
+    /// The motor driving the ankle directly (no spring): output speed `θ̇`, torque `τ`.
+    pub fn for_direct_drive(&self, s: &MaccepaStride) -> Result<MotorTrajectory, MotorError> {
+        let accel = periodic_derivative(&s.time_s, &s.theta_velocity_rad_s, s.stride_s)?;
+        let weights = periodic_weights(&s.time_s, s.stride_s);
+        self.trajectory(&s.theta_velocity_rad_s, &s.desired_torque_nm, &accel, &weights)
+    }
+}
+
+fn periodic_derivative(t: &[f64], y: &[f64], p: f64) -> Result<Vec<f64>, MotorError> {
+    let sp = PeriodicSpline::new(t, y, p)?;
+    Ok(t.iter().map(|&x| sp.eval_with_slope(x).1).collect())
+}
+
+fn periodic_weights(t: &[f64], p: f64) -> Vec<f64> {
+    let n = t.len();
+    (0..n)
+        .map(|i| {
+            let next = if i + 1 == n { t[0] + p } else { t[i + 1] };
+            let prev = if i == 0 { t[n - 1] - p } else { t[i - 1] };
+            0.5 * (next - prev)
+        })
+        .collect()
+}
+
+/// Maxon RE 30 60 W, 24 V, 310007 (see the module docs), with the EPOS2 70/10 peak current.
+pub fn re30_60w_24v() -> DcMotor {
+    DcMotor {
+        torque_constant_nm_per_a: 25.9e-3,
+        resistance_ohm: 0.611,
+        rotor_inertia_kg_m2: 33.3e-7,
+        nominal_current_a: 3.44,
+        peak_current_a: 25.0,
+        max_speed_rad_s: 12_000.0 * RPM,
+        supply_voltage_v: 24.0,
+    }
+}
+
+/// Maxon EC-4pole 30 200 W, 48 V winding, representative values (see the module docs).
+pub fn ec4pole30_200w_48v() -> DcMotor {
+    DcMotor {
+        torque_constant_nm_per_a: 28.7e-3,
+        resistance_ohm: 0.386,
+        rotor_inertia_kg_m2: 33.3e-7,
+        nominal_current_a: 4.6,
+        peak_current_a: 25.0,
+        max_speed_rad_s: 25_000.0 * RPM,
+        supply_voltage_v: 48.0,
+    }
+}
+
+#[cfg(test)]
+mod tests;

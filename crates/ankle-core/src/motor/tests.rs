@@ -1,0 +1,149 @@
+//! Motor model against hand calculations, the power balance, and the paper's statements about
+//! the three drives.
+
+use super::*;
+use crate::GaitCycle;
+use crate::maccepa::Maccepa;
+use proptest::prelude::*;
+
+fn toy() -> Drive {
+    // Round numbers for hand calculation.
+    Drive::new(
+        DcMotor {
+            torque_constant_nm_per_a: 0.02,
+            resistance_ohm: 1.0,
+            rotor_inertia_kg_m2: 1e-5,
+            nominal_current_a: 5.0,
+            peak_current_a: 20.0,
+            max_speed_rad_s: 100.0,
+            supply_voltage_v: 24.0,
+        },
+        Gearbox { ratio: 10.0, efficiency: 0.5 },
+    )
+    .unwrap()
+}
+
+#[test]
+fn driving_sample_matches_the_hand_calculation() {
+    // T = 1 N·m at ω = 2 rad/s, no acceleration: ω_m = 20 rad/s, τ_m = 1/(10·0.5) = 0.2 N·m,
+    // I = 10 A, V = 1·10 + 0.02·20 = 10.4 V, P_e = 104 W, copper 100 W, shaft 4 W (2 W out).
+    let s = toy().sample(2.0, 1.0, 0.0);
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+    assert!(close(s.speed_rad_s, 20.0) && close(s.torque_nm, 0.2) && close(s.current_a, 10.0));
+    assert!(close(s.voltage_v, 10.4) && close(s.electrical_power_w, 104.0));
+    assert!(close(s.copper_loss_w, 100.0) && close(s.mechanical_power_w, 4.0));
+}
+
+#[test]
+fn back_driven_sample_loses_power_in_the_gearbox_the_other_way() {
+    // T = 1 N·m at ω = −2 rad/s: the load delivers 2 W, the motor shaft gets 1 W:
+    // τ_m = 1·0.5/10 = 0.05 N·m, I = 2.5 A, V = 2.5 − 0.4 = 2.1 V, P_e = 5.25 W.
+    let s = toy().sample(-2.0, 1.0, 0.0);
+    assert!((s.torque_nm - 0.05).abs() < 1e-12 && (s.mechanical_power_w + 1.0).abs() < 1e-12);
+    assert!((s.electrical_power_w - 5.25).abs() < 1e-12);
+    // Rotor inertia: J N ω̇ = 1e-5 · 10 · 100 = 0.01 N·m more motor torque.
+    let a = toy().sample(-2.0, 1.0, 100.0);
+    assert!((a.torque_nm - 0.06).abs() < 1e-12);
+}
+
+proptest! {
+    #[test]
+    fn electrical_power_is_copper_loss_plus_shaft_power(
+        w in -50.0f64..50.0, t in -200.0f64..200.0, a in -1e3f64..1e3,
+    ) {
+        for (_, d) in Drive::paper_drives() {
+            let s = d.sample(w, t, a);
+            let balance = s.copper_loss_w + s.mechanical_power_w;
+            prop_assert!((s.electrical_power_w - balance).abs() <= 1e-9 * (1.0 + balance.abs()));
+            // Without inertia, the shaft power is the output power over η (driving) or times η.
+            let s0 = d.sample(w, t, 0.0);
+            let out = w * t;
+            let eta = d.gearbox().efficiency;
+            let expect = if out >= 0.0 { out / eta } else { out * eta };
+            prop_assert!((s0.mechanical_power_w - expect).abs() <= 1e-9 * (1.0 + expect.abs()));
+        }
+    }
+}
+
+#[test]
+fn bad_parameters_and_trajectories_are_refused_naming_them() {
+    let ok = re30_60w_24v();
+    let g = Gearbox { ratio: 860.0, efficiency: 0.63 };
+    let e = Drive::new(DcMotor { resistance_ohm: 0.0, ..ok }, g).unwrap_err().to_string();
+    assert!(e.contains("resistance_ohm = 0 is out of range: must be finite and > 0"), "{e}");
+    let e = Drive::new(ok, Gearbox { efficiency: 1.2, ..g }).unwrap_err().to_string();
+    assert!(e.contains("gear efficiency = 1.2") && e.contains("(0, 1]"), "{e}");
+    let e = Drive::new(DcMotor { rotor_inertia_kg_m2: -1.0, ..ok }, g).unwrap_err().to_string();
+    assert!(e.contains("rotor_inertia_kg_m2 = -1"), "{e}");
+    assert!(Drive::new(ok, Gearbox { ratio: f64::NAN, ..g }).is_err());
+    let d = Drive::re30_60w_86_and_10_to_1();
+    let e = d.trajectory(&[1.0, 2.0], &[1.0], &[0.0, 0.0], &[0.5, 0.5]).unwrap_err().to_string();
+    assert!(e.contains("torque_nm has 1 samples, expected 2"), "{e}");
+    let e = d.trajectory(&[1.0], &[f64::NAN], &[0.0], &[1.0]).unwrap_err().to_string();
+    assert!(e.contains("torque_nm[0] = NaN is not finite"), "{e}");
+}
+
+#[test]
+fn the_three_paper_drives_on_the_7mm_stride() {
+    // Paper §2.1.1 and §4: the 14:1 system "should be able to provide the best bandwidth, if the
+    // motor drivers can provide the current"; the RE30 built in was "approximately four times
+    // slower" than designed. With Winter 1991 at 80 kg, 1 stride/s, P = 7 mm:
+    let g = GaitCycle::winter1991().scaled_to(80.0, 1.0).unwrap().resampled(1000).unwrap();
+    let s = Maccepa::cyberlegs_alpha().stride(&g, 0.007).unwrap();
+    let mut rows = Vec::new();
+    for (name, d) in Drive::paper_drives() {
+        let t = d.for_maccepa_stride(&s).unwrap();
+        let direct = d.for_direct_drive(&s).unwrap();
+        eprintln!(
+            "{name}: peak I {:.1}/{} A, RMS I {:.2}/{} A, peak speed {:.0}/{:.0} rpm, peak V {:.1}/{} V, E {:.1} J (copper {:.1} J), feasible {}; direct drive E {:.1} J",
+            t.peak_current.demand,
+            t.peak_current.limit,
+            t.rms_current.demand,
+            t.rms_current.limit,
+            t.peak_speed.demand / RPM,
+            t.peak_speed.limit / RPM,
+            t.peak_voltage.demand,
+            t.peak_voltage.limit,
+            t.electrical_energy_j,
+            t.copper_loss_j,
+            t.feasible(),
+            direct.electrical_energy_j
+        );
+        // Energy per stride: supply ≥ copper losses + the net mechanical work.
+        assert!(t.net_electrical_energy_j > t.copper_loss_j);
+        rows.push(t);
+    }
+    // The low ratio needs more current than the driver's 25 A for the load alone.
+    let peak_t = s.torque_nm.iter().fold(0.0f64, |m, t| m.max(t.abs()));
+    let load_current = |d: &Drive| {
+        peak_t / (d.gearbox().ratio * d.gearbox().efficiency) / d.motor().torque_constant_nm_per_a
+    };
+    let drives = Drive::paper_drives();
+    assert!(load_current(&drives[0].1) > 25.0);
+    // At 860:1 the load alone fits in 25 A, but the reflected rotor inertia J N² ≈ 2.5 kg·m²
+    // makes the lever's accelerations cost more than the load: the bandwidth limit of §4.
+    for k in [1, 2] {
+        let d = &drives[k].1;
+        assert!(load_current(d) < 25.0);
+        let no_inertia =
+            Drive::new(DcMotor { rotor_inertia_kg_m2: 0.0, ..d.motor() }, d.gearbox()).unwrap();
+        let t0 = no_inertia.for_maccepa_stride(&s).unwrap();
+        assert!(rows[k].peak_current.demand > 1.5 * t0.peak_current.demand);
+    }
+    // The RE30 at 860:1 cannot reach the lever speed the stride needs (12 000 rpm limit).
+    assert!(!rows[2].peak_speed.ok());
+    assert!(rows[2].peak_speed.demand / rows[2].peak_speed.limit > 1.5);
+    // Same ratio and load: the motor with the lower k_t needs the higher current.
+    assert!(rows[2].peak_current.demand > rows[1].peak_current.demand);
+}
+
+#[test]
+fn a_stationary_trajectory_costs_only_copper_losses() {
+    let d = Drive::re30_60w_86_and_10_to_1();
+    let n = 10;
+    let t = d.trajectory(&vec![0.0; n], &vec![50.0; n], &vec![0.0; n], &vec![0.1; n]).unwrap();
+    let i = 50.0 / (860.0 * 0.63) / 25.9e-3;
+    assert!((t.rms_current.demand - i).abs() < 1e-9);
+    assert!((t.electrical_energy_j - 0.611 * i * i * 1.0).abs() < 1e-9);
+    assert!((t.copper_loss_j - t.electrical_energy_j).abs() < 1e-12);
+}
