@@ -12,6 +12,7 @@ mod util;
 
 // --- MACCEPA and motor bindings (issue 3): `mod maccepa;` ---
 mod maccepa;
+mod motor;
 
 // --- parallel spring and cam bindings (issue 4): `mod spring;` ---
 
@@ -25,6 +26,7 @@ fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
 
     // issue 3: maccepa::register(m)?;
     maccepa::register(m)?;
+    motor::register(m)?;
 
     // issue 4: spring::register(m)?;
 

@@ -325,7 +325,7 @@ impl Maccepa {
 #[pyclass(name = "MaccepaStride", module = "pyankle", frozen)]
 #[derive(Debug)]
 pub struct MaccepaStride {
-    inner: CoreStride,
+    pub(crate) inner: CoreStride,
 }
 
 #[pymethods]

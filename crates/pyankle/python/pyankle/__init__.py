@@ -25,7 +25,15 @@ from ._pyankle import (
 )
 
 # --- MACCEPA and motor (issue 3) ---
-from ._pyankle import DesignSearch, Maccepa, MaccepaStride, maccepa_design_search, maccepa_stride
+from ._pyankle import (
+    DesignSearch,
+    Drive,
+    Maccepa,
+    MaccepaStride,
+    MotorTrajectory,
+    maccepa_design_search,
+    maccepa_stride,
+)
 
 # --- parallel spring and cam (issue 4) ---
 
@@ -42,8 +50,10 @@ __all__ = [
     "__version__",
     # --- issue 3 names ---
     "DesignSearch",
+    "Drive",
     "Maccepa",
     "MaccepaStride",
+    "MotorTrajectory",
     "maccepa_design_search",
     "maccepa_stride",
     # --- issue 4 names ---

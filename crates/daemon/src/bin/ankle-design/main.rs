@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 // --- issue 3: `mod maccepa;` ---
+mod maccepa;
 
 // --- issue 4: `mod spring;` ---
 
@@ -32,7 +33,8 @@ enum Command {
         winter2009: bool,
     },
     // --- issue 3 subcommands ---
-
+    /// MACCEPA design search (Eq. 4, Fig. 3): peak actuator power over a (k, P) grid, as CSV.
+    MaccepaSearch(maccepa::SearchArgs),
     // --- issue 4 subcommands ---
 }
 
@@ -56,8 +58,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("ankle work +{:.2} J {:.2} J net {:.2} J", w.positive, w.negative, w.net);
             Ok(())
         } // --- issue 3 dispatch ---
-
-          // --- issue 4 dispatch ---
+        Command::MaccepaSearch(args) => maccepa::run(args),
+        // --- issue 4 dispatch ---
     }
 }
 

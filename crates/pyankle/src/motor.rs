@@ -1,0 +1,258 @@
+//! `Drive`, `MotorTrajectory` (`ankle_core::motor`): a DC motor behind a gearbox.
+
+use crate::errors::ParameterError;
+use crate::maccepa::{MaccepaStride, broadcast, shaped};
+use crate::util::readonly_vec;
+use ankle_core::motor::{DcMotor, Drive as Core, Gearbox, MotorTrajectory as CoreTraj};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+fn err(e: impl std::fmt::Display) -> PyErr {
+    ParameterError::new_err(e.to_string())
+}
+
+/// A DC motor behind a gearbox (SI: N·m/A, Ω, kg·m², A, rad/s, V; ratio = motor turns per
+/// output turn). Output-side quantities in, motor-side demands out.
+#[pyclass(name = "Drive", module = "pyankle", frozen)]
+#[derive(Debug, Clone)]
+pub struct Drive {
+    inner: Core,
+}
+
+#[pymethods]
+impl Drive {
+    /// Validates every field; raises ParameterError naming the field, value and limit.
+    #[new]
+    #[pyo3(signature = (*, torque_constant_nm_per_a, resistance_ohm, rotor_inertia_kg_m2, nominal_current_a, peak_current_a, max_speed_rad_s, supply_voltage_v, gear_ratio, gear_efficiency))]
+    fn new(
+        torque_constant_nm_per_a: f64,
+        resistance_ohm: f64,
+        rotor_inertia_kg_m2: f64,
+        nominal_current_a: f64,
+        peak_current_a: f64,
+        max_speed_rad_s: f64,
+        supply_voltage_v: f64,
+        gear_ratio: f64,
+        gear_efficiency: f64,
+    ) -> PyResult<Self> {
+        Core::new(
+            DcMotor {
+                torque_constant_nm_per_a,
+                resistance_ohm,
+                rotor_inertia_kg_m2,
+                nominal_current_a,
+                peak_current_a,
+                max_speed_rad_s,
+                supply_voltage_v,
+            },
+            Gearbox { ratio: gear_ratio, efficiency: gear_efficiency },
+        )
+        .map(|inner| Self { inner })
+        .map_err(err)
+    }
+
+    /// Maxon RE 30 60 W 24 V (310007) + GP 32 C 86:1 + 10:1 hypoid: the drive built (§3.1).
+    #[staticmethod]
+    fn re30_60w_86_and_10_to_1() -> Self {
+        Self { inner: Core::re30_60w_86_and_10_to_1() }
+    }
+    /// Maxon EC-4pole 30 200 W (48 V, representative) + GP 32 C 14:1 + 10:1 hypoid.
+    #[staticmethod]
+    fn ec4pole30_200w_14_and_10_to_1() -> Self {
+        Self { inner: Core::ec4pole30_200w_14_and_10_to_1() }
+    }
+    /// Maxon EC-4pole 30 200 W (48 V, representative) + GP 32 C 86:1 + 10:1 hypoid.
+    #[staticmethod]
+    fn ec4pole30_200w_86_and_10_to_1() -> Self {
+        Self { inner: Core::ec4pole30_200w_86_and_10_to_1() }
+    }
+    /// The three drives the paper compares, by name.
+    #[staticmethod]
+    fn paper_drives() -> Vec<(String, Drive)> {
+        Core::paper_drives().into_iter().map(|(n, d)| (n.to_string(), Self { inner: d })).collect()
+    }
+
+    /// The fields as a dict (SI units).
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let (m, g) = (self.inner.motor(), self.inner.gearbox());
+        let d = PyDict::new(py);
+        d.set_item("torque_constant_nm_per_a", m.torque_constant_nm_per_a)?;
+        d.set_item("resistance_ohm", m.resistance_ohm)?;
+        d.set_item("rotor_inertia_kg_m2", m.rotor_inertia_kg_m2)?;
+        d.set_item("nominal_current_a", m.nominal_current_a)?;
+        d.set_item("peak_current_a", m.peak_current_a)?;
+        d.set_item("max_speed_rad_s", m.max_speed_rad_s)?;
+        d.set_item("supply_voltage_v", m.supply_voltage_v)?;
+        d.set_item("gear_ratio", g.ratio)?;
+        d.set_item("gear_efficiency", g.efficiency)?;
+        Ok(d)
+    }
+
+    /// Motor demands for output speed (rad/s), torque (N·m), acceleration (rad/s²); floats or
+    /// arrays (broadcast). Returns a dict: speed_rad_s, torque_nm, current_a, voltage_v,
+    /// electrical_power_w, copper_loss_w, mechanical_power_w (motor side).
+    #[pyo3(signature = (speed_rad_s, torque_nm, accel_rad_s2=None))]
+    fn sample<'py>(
+        &self,
+        py: Python<'py>,
+        speed_rad_s: &Bound<'py, PyAny>,
+        torque_nm: &Bound<'py, PyAny>,
+        accel_rad_s2: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let zero = pyo3::types::PyFloat::new(py, 0.0).into_any();
+        let acc = accel_rad_s2.unwrap_or(&zero);
+        let b = broadcast(py, &[speed_rad_s, torque_nm, acc])?;
+        let d = self.inner;
+        let s: Vec<_> = (0..b.cols[0].len())
+            .map(|i| d.sample(b.cols[0][i], b.cols[1][i], b.cols[2][i]))
+            .collect();
+        let out = PyDict::new(py);
+        let col =
+            |f: fn(&ankle_core::motor::MotorSample) -> f64| s.iter().map(f).collect::<Vec<_>>();
+        out.set_item("speed_rad_s", shaped(py, col(|s| s.speed_rad_s), &b.shape)?)?;
+        out.set_item("torque_nm", shaped(py, col(|s| s.torque_nm), &b.shape)?)?;
+        out.set_item("current_a", shaped(py, col(|s| s.current_a), &b.shape)?)?;
+        out.set_item("voltage_v", shaped(py, col(|s| s.voltage_v), &b.shape)?)?;
+        out.set_item("electrical_power_w", shaped(py, col(|s| s.electrical_power_w), &b.shape)?)?;
+        out.set_item("copper_loss_w", shaped(py, col(|s| s.copper_loss_w), &b.shape)?)?;
+        out.set_item("mechanical_power_w", shaped(py, col(|s| s.mechanical_power_w), &b.shape)?)?;
+        Ok(out)
+    }
+
+    /// Demands and feasibility over a periodic trajectory: output speed (rad/s), torque (N·m),
+    /// acceleration (rad/s²) and each sample's time weight (s), 1-D and of equal length.
+    fn trajectory(
+        &self,
+        speed_rad_s: Vec<f64>,
+        torque_nm: Vec<f64>,
+        accel_rad_s2: Vec<f64>,
+        weights_s: Vec<f64>,
+    ) -> PyResult<MotorTrajectory> {
+        self.inner
+            .trajectory(&speed_rad_s, &torque_nm, &accel_rad_s2, &weights_s)
+            .map(|inner| MotorTrajectory { inner })
+            .map_err(err)
+    }
+
+    /// The motor driving the MACCEPA lever along a stride (output φ̇, T; φ̈ from a spline).
+    fn for_maccepa_stride(&self, stride: PyRef<'_, MaccepaStride>) -> PyResult<MotorTrajectory> {
+        self.inner
+            .for_maccepa_stride(&stride.inner)
+            .map(|inner| MotorTrajectory { inner })
+            .map_err(err)
+    }
+
+    /// The motor driving the ankle directly (output θ̇, τ), for comparison.
+    fn for_direct_drive(&self, stride: PyRef<'_, MaccepaStride>) -> PyResult<MotorTrajectory> {
+        self.inner
+            .for_direct_drive(&stride.inner)
+            .map(|inner| MotorTrajectory { inner })
+            .map_err(err)
+    }
+
+    fn __repr__(&self) -> String {
+        let g = self.inner.gearbox();
+        format!("Drive(gear_ratio={}, gear_efficiency={})", g.ratio, g.efficiency)
+    }
+}
+
+/// A trajectory's demands on the motor (motor side, SI units) and each limit.
+#[pyclass(name = "MotorTrajectory", module = "pyankle", frozen)]
+#[derive(Debug)]
+pub struct MotorTrajectory {
+    inner: CoreTraj,
+}
+
+impl MotorTrajectory {
+    fn col<'py>(
+        &self,
+        py: Python<'py>,
+        f: fn(&ankle_core::motor::MotorSample) -> f64,
+    ) -> Bound<'py, numpy::PyArray1<f64>> {
+        readonly_vec(py, self.inner.samples.iter().map(f).collect())
+    }
+}
+
+#[pymethods]
+impl MotorTrajectory {
+    /// Motor speed, rad/s.
+    #[getter]
+    fn speed_rad_s<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        self.col(py, |s| s.speed_rad_s)
+    }
+    /// Motor torque, N·m.
+    #[getter]
+    fn torque_nm<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        self.col(py, |s| s.torque_nm)
+    }
+    /// Current, A.
+    #[getter]
+    fn current_a<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        self.col(py, |s| s.current_a)
+    }
+    /// Terminal voltage, V.
+    #[getter]
+    fn voltage_v<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        self.col(py, |s| s.voltage_v)
+    }
+    /// Electrical power, W.
+    #[getter]
+    fn electrical_power_w<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        self.col(py, |s| s.electrical_power_w)
+    }
+    /// Copper losses, W.
+    #[getter]
+    fn copper_loss_w<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        self.col(py, |s| s.copper_loss_w)
+    }
+    /// Each limit as (demand, limit, ok): peak_current_a, rms_current_a, peak_speed_rad_s,
+    /// peak_voltage_v.
+    #[getter]
+    fn limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let t = &self.inner;
+        for (k, l) in [
+            ("peak_current_a", t.peak_current),
+            ("rms_current_a", t.rms_current),
+            ("peak_speed_rad_s", t.peak_speed),
+            ("peak_voltage_v", t.peak_voltage),
+        ] {
+            d.set_item(k, (l.demand, l.limit, l.ok()))?;
+        }
+        Ok(d)
+    }
+    /// Whether every limit holds.
+    #[getter]
+    fn feasible(&self) -> bool {
+        self.inner.feasible()
+    }
+    /// Energy drawn from the supply per stride (no regeneration credited), J.
+    #[getter]
+    fn electrical_energy_j(&self) -> f64 {
+        self.inner.electrical_energy_j
+    }
+    /// Net electrical energy per stride (with regeneration), J.
+    #[getter]
+    fn net_electrical_energy_j(&self) -> f64 {
+        self.inner.net_electrical_energy_j
+    }
+    /// Copper losses per stride, J.
+    #[getter]
+    fn copper_loss_j(&self) -> f64 {
+        self.inner.copper_loss_j
+    }
+    /// Peak |electrical power|, W.
+    #[getter]
+    fn peak_electrical_power_w(&self) -> f64 {
+        self.inner.peak_electrical_power_w
+    }
+    fn __len__(&self) -> usize {
+        self.inner.samples.len()
+    }
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Drive>()?;
+    m.add_class::<MotorTrajectory>()?;
+    Ok(())
+}

@@ -1,0 +1,71 @@
+"""Motor + gearbox bindings against hand calculations and the power balance (mirrors the Rust
+tests in ankle-core/src/motor/tests.rs)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import pyankle
+from pyankle import Drive, GaitCycle, Maccepa, ParameterError
+
+
+def toy() -> Drive:
+    return Drive(
+        torque_constant_nm_per_a=0.02,
+        resistance_ohm=1.0,
+        rotor_inertia_kg_m2=1e-5,
+        nominal_current_a=5.0,
+        peak_current_a=20.0,
+        max_speed_rad_s=100.0,
+        supply_voltage_v=24.0,
+        gear_ratio=10.0,
+        gear_efficiency=0.5,
+    )
+
+
+def test_sample_matches_the_hand_calculation() -> None:
+    # T = 1 N·m at ω = 2 rad/s: ω_m = 20, τ_m = 0.2 N·m, I = 10 A, V = 10.4 V, P_e = 104 W.
+    s = toy().sample(2.0, 1.0)
+    assert s["speed_rad_s"] == pytest.approx(20.0)
+    assert s["current_a"] == pytest.approx(10.0)
+    assert s["voltage_v"] == pytest.approx(10.4)
+    assert s["electrical_power_w"] == pytest.approx(104.0)
+    # back-driven: τ_m = 1·0.5/10 = 0.05 N·m; with ω̇ = 100 rad/s², +J N ω̇ = 0.01 N·m
+    assert toy().sample(-2.0, 1.0, 100.0)["torque_nm"] == pytest.approx(0.06)
+
+
+def test_power_balance_holds_elementwise_with_broadcasting() -> None:
+    w = np.linspace(-5, 5, 11)[:, None]
+    t = np.linspace(-150, 150, 7)[None, :]
+    for _, d in Drive.paper_drives():
+        s = d.sample(w, t, 3.0)
+        assert s["current_a"].shape == (11, 7)
+        np.testing.assert_allclose(s["electrical_power_w"], s["copper_loss_w"] + s["mechanical_power_w"], rtol=1e-9, atol=1e-9)
+
+
+def test_the_paper_drives_on_the_7mm_stride() -> None:
+    g = GaitCycle.winter1991().scaled(mass_kg=80, stride_s=1.0).resampled(1000)
+    stride = pyankle.maccepa_stride(Maccepa(), g, 0.007)
+    names = [n for n, _ in Drive.paper_drives()]
+    assert names[2].startswith("RE 30 60 W")
+    re30 = Drive.re30_60w_86_and_10_to_1()
+    t = re30.for_maccepa_stride(stride)
+    assert len(t) == 1000
+    demand, limit, ok = t.limits["peak_speed_rad_s"]
+    assert demand == pytest.approx(np.max(np.abs(stride.phi_velocity_rad_s)) * 860)
+    assert limit == pytest.approx(12_000 * np.pi / 30) and not ok and not t.feasible
+    assert t.net_electrical_energy_j > t.copper_loss_j > 0
+    assert re30.params()["gear_ratio"] == 860.0
+    assert re30.for_direct_drive(stride).limits["peak_speed_rad_s"][0] == pytest.approx(
+        np.max(np.abs(g.ankle_velocity_rad_s)) * 860
+    )
+
+
+def test_bad_drive_parameters_raise_parameter_error() -> None:
+    p = toy().params()
+    p["gear_efficiency"] = 1.5
+    with pytest.raises(ParameterError, match=r"gear efficiency = 1.5 is out of range: must be finite and in \(0, 1\]"):
+        Drive(**p)
+    with pytest.raises(ParameterError, match="torque_nm has 1 samples, expected 2"):
+        toy().trajectory([1.0, 2.0], [1.0], [0.0, 0.0], [0.5, 0.5])
