@@ -30,6 +30,17 @@ fn per_cycle(c: &mut Criterion) {
     c.bench_function("maccepa_inverse_near_peak", |b| {
         b.iter(|| black_box(at.inverse(black_box(t_max * (0.99 + 0.01 * next().abs())))))
     });
+    // The 1 kHz case: consecutive targets of a 1000-sample stride, warm-started from the last α.
+    let g = GaitCycle::winter1991().scaled_to(80.0, 1.0).unwrap().resampled(1000).unwrap();
+    let taus = g.ankle_torque_nm().to_vec();
+    let (mut k, mut prev) = (0usize, 0.0f64);
+    c.bench_function("maccepa_inverse_warm_along_stride", |b| {
+        b.iter(|| {
+            k = (k + 1) % taus.len();
+            prev = at.inverse_near(black_box(taus[k]), prev).unwrap_or(0.0);
+            black_box(prev)
+        })
+    });
     c.bench_function("maccepa_inverse_with_peak_search", |b| {
         b.iter(|| black_box(m.inverse(black_box(next() * 135.0), 0.007)))
     });

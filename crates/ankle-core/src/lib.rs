@@ -33,7 +33,10 @@ pub mod gait;
 pub mod interp;
 
 // --- MACCEPA actuator and motor (issue 3) ---
+/// The MACCEPA series-elastic ankle actuator: Eqs 1–4 of Flynn et al., inverse solves, stride
+/// analysis and the design search.
 pub mod maccepa;
+/// DC motor behind a gearbox, and the three drives Flynn et al. compare.
 pub mod motor;
 
 // --- parallel spring, cam, bench analysis (issue 4) ---

@@ -456,6 +456,22 @@ impl MaccepaAt {
 
     /// [`Self::inverse`] and the number of iterations it took (for tests and benches).
     pub fn inverse_counted(&self, torque_nm: f64) -> Result<(f64, usize), InverseError> {
+        self.inverse_warm(torque_nm, None)
+    }
+
+    /// [`Self::inverse`] started from a nearby angle (e.g. the previous cycle's `α`, rad): fewer
+    /// iterations along a smooth trajectory, the same result and guarantees. A guess of the wrong
+    /// sign or outside the branch is ignored.
+    #[inline]
+    pub fn inverse_near(&self, torque_nm: f64, guess_rad: f64) -> Result<f64, InverseError> {
+        self.inverse_warm(torque_nm, Some(guess_rad)).map(|(a, _)| a)
+    }
+
+    fn inverse_warm(
+        &self,
+        torque_nm: f64,
+        warm: Option<f64>,
+    ) -> Result<(f64, usize), InverseError> {
         if !torque_nm.is_finite() {
             return Err(InverseError::NotFinite { target_nm: torque_nm });
         }
@@ -484,7 +500,11 @@ impl MaccepaAt {
         // the chord of the rising branch; both lie in the bracket.
         let k0 = m.stiffness(0.0, p);
         let chord = hi * target / t_max;
-        let guess = if k0 > 0.0 { (target / k0).min(chord) } else { chord };
+        let cold = if k0 > 0.0 { (target / k0).min(chord) } else { chord };
+        let guess = match warm {
+            Some(g) if g.is_finite() && g * torque_nm > 0.0 && g.abs() < hi => g.abs(),
+            _ => cold,
+        };
         let (x, n) = rtsafe(f, 0.0, hi, guess.clamp(0.0, hi), ALPHA_TOLERANCE_RAD);
         Ok((x.copysign(torque_nm), n))
     }

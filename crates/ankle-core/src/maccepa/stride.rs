@@ -202,8 +202,13 @@ impl Buffers {
 /// Fills `buf` for one actuator state and returns the summary.
 fn analyse(at: &MaccepaAt, inp: &Input, buf: &mut Buffers) -> Result<StrideSummary, StrideError> {
     let mut unreachable = 0;
+    let mut prev = 0.0;
     for i in 0..inp.tau.len() {
-        let (a, ok) = at.inverse_clipped(inp.tau[i]);
+        let (a, ok) = match at.inverse_near(inp.tau[i], prev) {
+            Ok(a) => (a, true),
+            Err(_) => at.inverse_clipped(inp.tau[i]),
+        };
+        prev = a;
         buf.alpha[i] = a;
         buf.reach[i] = ok;
         if !ok {

@@ -283,6 +283,17 @@ proptest! {
     }
 
     #[test]
+    fn a_warm_start_gives_the_same_angle(
+        frac in -1.0f64..=1.0, guess in -2.0f64..2.0, p in 0.0f64..0.02,
+    ) {
+        let at = m().at(p).unwrap();
+        let tau = frac * at.peak().torque_nm;
+        let cold = at.inverse(tau).unwrap();
+        let warm = at.inverse_near(tau, guess).unwrap();
+        prop_assert!((cold - warm).abs() < 1e-9, "{cold} vs {warm}");
+    }
+
+    #[test]
     fn forward_torque_of_the_inverse_returns_the_target(
         frac in -1.0f64..=1.0, p in 0.0f64..0.02,
     ) {
