@@ -1,4 +1,38 @@
 //! # knee-core: the passive knee of the CYBERLEGs Alpha prosthesis
 //!
-//! Conventions are those of `ankle-core` (SI units; knee flexion positive, knee torque
-//! extension-promoting positive; ankle dorsiflexion positive).
+//! Flynn et al., "Ankle–Knee Prosthesis with Active Ankle and Energy Transfer: Development of the
+//! CYBERLEGs Alpha-Prosthesis", §2.2 (knee springs, locks, energy transfer), §3.2–3.3 (knee
+//! realisation, insoles and control), §4.2–4.3 (state machine, lock timing), Eq. 5, Figs 7–10 and
+//! 16–18.
+//!
+//! ## Conventions
+//! Those of `ankle-core`, written once: SI units inside (rad, N·m, N, m, s, W, J); **knee angle**
+//! θ_k flexion positive, 0 = full extension; **knee torque** extension-promoting positive;
+//! **ankle angle** θ_a dorsiflexion positive; **ankle torque** dorsiflexion-promoting positive (push-off
+//! is negative); power positive when generating. A spring of energy `U(θ_k, θ_a)` therefore applies
+//! a knee torque `T_k = +∂U/∂θ_k` (energy that grows with flexion pushes the knee back into
+//! extension) and an ankle torque `T_a = −∂U/∂θ_a`.
+//!
+//! ## Modules
+//! * [`insole`]: 64-channel pressure insoles → vertical force, CoP, contact; the inverse for the
+//!   simulator.
+//! * [`locks`]: WA ratchet and ET pawl as state machines behind servos with latency.
+//! * [`state_machine`]: SW / ES / MS / LS from both insoles, the Fig. 17 lock schedule, guards and
+//!   the fallback.
+//!
+//! Every per-cycle function (insole read, contact detection, lock step, state-machine step)
+//! allocates nothing and runs a bounded number of iterations.
+
+pub mod insole;
+pub mod locks;
+pub mod state_machine;
+
+pub use insole::{
+    CHANNELS, Channels, ContactDetector, ContactSettings, FootLoad, Insole, InsoleCalibration,
+    InsoleLayout,
+};
+pub use locks::{EtPawl, EtState, KneeLocks, LockState, Servo, WaRatchet, WaState};
+pub use state_machine::{
+    Events, FallbackReason, FootInput, GaitConfig, GaitInputs, GaitState, GaitStateMachine,
+    LockCommands, Output, Side, Tunables,
+};

@@ -1,0 +1,612 @@
+//! Pressure insoles: 64 channels → vertical force and centre of pressure, contact detection, and
+//! the inverse (channels synthesised from a force and a CoP) for the simulator.
+//!
+//! The CYBERLEGs Alpha prosthesis reads "the vertical ground reaction force and coordinates of the
+//! center of pressure gathered by means of two 64-channel pressure-sensitive insoles" (Flynn et
+//! al., §3.3; the sensors are Donati et al. 2013). This module models one such insole.
+//!
+//! # Frame and units
+//! Insole frame: `x` along the foot from the back of the heel (`x = 0`) towards the toe, `y`
+//! across the foot (positive to the foot's left), both in metres, in the insole's plane. Channel
+//! `i` sits at `(x_i, y_i)` ([`InsoleLayout`]). Forces in N, vertical (normal to the insole),
+//! compressive positive.
+//!
+//! # Equations
+//! Channel force from the raw reading `r_i` (ADC counts, volts, or N: whatever the hardware gives)
+//! with the per-channel calibration (offset `o_i`, gain `g_i` in N per raw unit):
+//! `f_i = max(0, g_i (r_i − o_i))`. A reading below its offset is noise on an unloaded cell and
+//! counts as zero (a cell cannot pull).
+//! Vertical force and centre of pressure are the sum and the force-weighted centroid:
+//! `F = Σ f_i`, `CoP = Σ f_i (x_i, y_i) / F`; the CoP is undefined (`None`) when `F = 0`.
+//!
+//! # Synthesis (the inverse, for the simulator)
+//! [`Insole::synthesize`] spreads a force `F` at a CoP `c` (along `x`) over the channels with a
+//! Gaussian along the foot, `f_i ∝ exp(−(x_i − μ)² / 2σ²)`, shared equally by the cells of a row,
+//! and solves for the centre `μ` that puts the centroid exactly at `c`. The centroid is the mean
+//! of an exponential tilt of the sensor positions with parameter `μ/σ²`, so it increases strictly
+//! with `μ` (its derivative is the tilted variance / σ², > 0) and bisection finds `μ` in a fixed
+//! number of steps. The reachable CoPs are the open span of the rows' `x`.
+//!
+//! # Contact detection
+//! [`ContactDetector`]: hysteresis (contact on at `F ≥ on_n`, off at `F ≤ off_n`, `off_n < on_n`)
+//! and a debounce: a change of state is accepted only after its condition has held continuously
+//! for `debounce_s`. Defaults 40 N / 20 N / 10 ms: 40 N is 5 % of the body weight of an 80 kg user
+//! (the contact threshold `ankle-core` uses for the gait data), 20 N leaves a 20 N hysteresis band
+//! above the noise of an unloaded insole, and 10 ms is a tenth of the shortest double support of
+//! normal walking (≈ 0.1 s) and shorter than one frame of Winter's 69.9 Hz data.
+//!
+//! Every per-sample function here allocates nothing and runs a bounded number of iterations.
+
+use serde::{Deserialize, Serialize};
+
+/// Channels per insole.
+pub const CHANNELS: usize = 64;
+/// One insole frame: a reading per channel.
+pub type Channels = [f64; CHANNELS];
+
+/// Rows × columns of the default layout.
+pub const DEFAULT_ROWS: usize = 16;
+/// Columns of the default layout.
+pub const DEFAULT_COLUMNS: usize = 4;
+/// Length of the default insole, heel to toe, m (a EU size 42 foot; Winter 2009's heel-to-toe
+/// marker distance is 0.23 m).
+pub const DEFAULT_LENGTH_M: f64 = 0.24;
+
+/// Why a layout was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LayoutError {
+    /// A coordinate array does not have 64 entries.
+    #[error("insole layout `{field}` has {got} entries; exactly {CHANNELS} are required")]
+    WrongLength { field: &'static str, got: usize },
+    /// A coordinate is NaN, infinite or outside ±1 m.
+    #[error(
+        "insole layout `{field}[{index}]` = {value} m is out of range: must be finite and within ±1 m"
+    )]
+    BadCoordinate { field: &'static str, index: usize, value: f64 },
+    /// All sensors share one `x`: no CoP along the foot can be measured.
+    #[error(
+        "insole layout has every sensor at x = {x} m; at least two distinct x positions are required"
+    )]
+    Degenerate { x: f64 },
+}
+
+/// Why a calibration was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CalibrationError {
+    /// An array does not have 64 entries.
+    #[error("insole calibration `{field}` has {got} entries; exactly {CHANNELS} are required")]
+    WrongLength { field: &'static str, got: usize },
+    /// An offset is not finite.
+    #[error("insole calibration `offset[{index}]` = {value} is not finite")]
+    BadOffset { index: usize, value: f64 },
+    /// A gain is not finite and positive.
+    #[error(
+        "insole calibration `gain_n_per_unit[{index}]` = {value} is out of range: must be finite and > 0 N per raw unit"
+    )]
+    BadGain { index: usize, value: f64 },
+}
+
+/// Why a frame could not be read.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum ReadError {
+    /// A channel reading is NaN or infinite (a dropped or corrupt frame).
+    #[error("insole channel {index} reads {value}; a finite reading is required")]
+    NotFinite { index: usize, value: f64 },
+}
+
+/// Why channels could not be synthesised.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum SynthError {
+    /// The force is negative or not finite.
+    #[error("synthesised insole force_n = {value} N is out of range: must be finite and >= 0")]
+    BadForce { value: f64 },
+    /// The CoP lies outside the span of the sensor rows.
+    #[error(
+        "synthesised insole cop_m = {value} m is out of range: must lie within the sensor rows' span [{min}, {max}] m"
+    )]
+    CopOutOfSpan { value: f64, min: f64, max: f64 },
+    /// The spread is not finite and positive.
+    #[error(
+        "synthesis spread sigma_m = {value} m is out of range: must be finite and in (0.001, 1] m"
+    )]
+    BadSpread { value: f64 },
+}
+
+/// Where the 64 sensors sit, in the insole frame (see the module docs), m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InsoleLayout {
+    x_m: Channels,
+    y_m: Channels,
+    x_min: f64,
+    x_max: f64,
+}
+
+impl Default for InsoleLayout {
+    /// 16 rows × 4 columns over a 0.24 m foot: row `r` at `x = (r + ½)·0.015 m` (0.0075 … 0.2325
+    /// m), columns spread evenly across the foot's width at that row, which tapers from 0.065 m
+    /// at the heel to 0.095 m at the metatarsal heads (x ≈ 0.17 m) and 0.075 m at the toe.
+    /// Channel `i = 4 r + c`, row 0 at the heel, column 0 on the foot's right.
+    fn default() -> Self {
+        let mut x = [0.0; CHANNELS];
+        let mut y = [0.0; CHANNELS];
+        let pitch_mm = DEFAULT_LENGTH_M * 1000.0 / DEFAULT_ROWS as f64;
+        for r in 0..DEFAULT_ROWS {
+            // In mm first so that the row centres are the nearest doubles to 7.5 + 15 r mm.
+            let xr = (r as f64 + 0.5) * pitch_mm / 1000.0;
+            let width = if xr < 0.17 {
+                0.065 + (0.095 - 0.065) * xr / 0.17
+            } else {
+                0.095 - (0.095 - 0.075) * (xr - 0.17) / (DEFAULT_LENGTH_M - 0.17)
+            };
+            for c in 0..DEFAULT_COLUMNS {
+                let i = r * DEFAULT_COLUMNS + c;
+                x[i] = xr;
+                y[i] = width * ((c as f64 + 0.5) / DEFAULT_COLUMNS as f64 - 0.5);
+            }
+        }
+        Self::new(&x, &y).expect("default layout is valid (tested)")
+    }
+}
+
+impl InsoleLayout {
+    /// A layout from 64 `x` and 64 `y` positions, m.
+    pub fn new(x_m: &[f64], y_m: &[f64]) -> Result<Self, LayoutError> {
+        let x =
+            to_channels(x_m).ok_or(LayoutError::WrongLength { field: "x_m", got: x_m.len() })?;
+        let y =
+            to_channels(y_m).ok_or(LayoutError::WrongLength { field: "y_m", got: y_m.len() })?;
+        for (field, a) in [("x_m", &x), ("y_m", &y)] {
+            for (index, &value) in a.iter().enumerate() {
+                if !(value.is_finite() && value.abs() <= 1.0) {
+                    return Err(LayoutError::BadCoordinate { field, index, value });
+                }
+            }
+        }
+        let x_min = x.iter().copied().fold(f64::INFINITY, f64::min);
+        let x_max = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if x_max - x_min < 1e-6 {
+            return Err(LayoutError::Degenerate { x: x_min });
+        }
+        Ok(Self { x_m: x, y_m: y, x_min, x_max })
+    }
+    /// Sensor positions along the foot, m.
+    pub fn x_m(&self) -> &Channels {
+        &self.x_m
+    }
+    /// Sensor positions across the foot, m.
+    pub fn y_m(&self) -> &Channels {
+        &self.y_m
+    }
+    /// The span of sensor `x` positions `[min, max]`, m: the CoPs the insole can report.
+    pub fn cop_range_m(&self) -> (f64, f64) {
+        (self.x_min, self.x_max)
+    }
+}
+
+fn to_channels(v: &[f64]) -> Option<Channels> {
+    <Channels>::try_from(v).ok()
+}
+
+/// Per-channel calibration `f_i = max(0, g_i (r_i − o_i))` (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InsoleCalibration {
+    offset: Channels,
+    gain_n_per_unit: Channels,
+}
+
+impl Default for InsoleCalibration {
+    /// Identity: offset 0, gain 1 N per raw unit (raw channels already in N).
+    fn default() -> Self {
+        Self { offset: [0.0; CHANNELS], gain_n_per_unit: [1.0; CHANNELS] }
+    }
+}
+
+impl InsoleCalibration {
+    /// A calibration from 64 offsets (raw units) and 64 gains (N per raw unit).
+    pub fn new(offset: &[f64], gain_n_per_unit: &[f64]) -> Result<Self, CalibrationError> {
+        let o = to_channels(offset)
+            .ok_or(CalibrationError::WrongLength { field: "offset", got: offset.len() })?;
+        let g = to_channels(gain_n_per_unit).ok_or(CalibrationError::WrongLength {
+            field: "gain_n_per_unit",
+            got: gain_n_per_unit.len(),
+        })?;
+        for (index, &value) in o.iter().enumerate() {
+            if !value.is_finite() {
+                return Err(CalibrationError::BadOffset { index, value });
+            }
+        }
+        for (index, &value) in g.iter().enumerate() {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(CalibrationError::BadGain { index, value });
+            }
+        }
+        Ok(Self { offset: o, gain_n_per_unit: g })
+    }
+    /// Offsets, raw units.
+    pub fn offset(&self) -> &Channels {
+        &self.offset
+    }
+    /// Gains, N per raw unit.
+    pub fn gain_n_per_unit(&self) -> &Channels {
+        &self.gain_n_per_unit
+    }
+}
+
+/// Centre of pressure in the insole frame, m.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Cop {
+    /// Along the foot from the heel, m.
+    pub x_m: f64,
+    /// Across the foot, m.
+    pub y_m: f64,
+}
+
+/// The load on one foot.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FootLoad {
+    /// Vertical force, N (≥ 0).
+    pub force_n: f64,
+    /// Centre of pressure; `None` when the force is zero.
+    pub cop: Option<Cop>,
+}
+
+/// One insole: a layout and its calibration.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Insole {
+    /// Sensor positions.
+    pub layout: InsoleLayout,
+    /// Per-channel calibration.
+    pub calibration: InsoleCalibration,
+}
+
+/// Default Gaussian spread of [`Insole::synthesize`] along the foot, m.
+pub const DEFAULT_SPREAD_M: f64 = 0.03;
+
+impl Insole {
+    /// An insole from its parts.
+    pub fn new(layout: InsoleLayout, calibration: InsoleCalibration) -> Self {
+        Self { layout, calibration }
+    }
+
+    /// Vertical force and CoP from one raw frame (module docs). Allocation-free.
+    pub fn force_and_cop(&self, raw: &Channels) -> Result<FootLoad, ReadError> {
+        let (mut f, mut fx, mut fy) = (0.0, 0.0, 0.0);
+        for (i, &r) in raw.iter().enumerate() {
+            if !r.is_finite() {
+                return Err(ReadError::NotFinite { index: i, value: r });
+            }
+            let fi =
+                (self.calibration.gain_n_per_unit[i] * (r - self.calibration.offset[i])).max(0.0);
+            f += fi;
+            fx += fi * self.layout.x_m[i];
+            fy += fi * self.layout.y_m[i];
+        }
+        let cop = (f > 0.0).then(|| Cop { x_m: fx / f, y_m: fy / f });
+        Ok(FootLoad { force_n: f, cop })
+    }
+
+    /// Raw channels that read back as `force_n` at `cop_m` along the foot (module docs), with the
+    /// default spread. Writes `out`; allocation-free, 200 bisection steps at most.
+    pub fn synthesize(
+        &self,
+        force_n: f64,
+        cop_m: f64,
+        out: &mut Channels,
+    ) -> Result<(), SynthError> {
+        self.synthesize_with_spread(force_n, cop_m, DEFAULT_SPREAD_M, out)
+    }
+
+    /// [`Insole::synthesize`] with a chosen Gaussian spread `sigma_m` along the foot.
+    pub fn synthesize_with_spread(
+        &self,
+        force_n: f64,
+        cop_m: f64,
+        sigma_m: f64,
+        out: &mut Channels,
+    ) -> Result<(), SynthError> {
+        if !(force_n.is_finite() && force_n >= 0.0) {
+            return Err(SynthError::BadForce { value: force_n });
+        }
+        if !(sigma_m.is_finite() && sigma_m > 0.001 && sigma_m <= 1.0) {
+            return Err(SynthError::BadSpread { value: sigma_m });
+        }
+        let cal = &self.calibration;
+        if force_n == 0.0 {
+            *out = cal.offset;
+            return Ok(());
+        }
+        let (lo, hi) = self.layout.cop_range_m();
+        if !(cop_m >= lo && cop_m <= hi) {
+            return Err(SynthError::CopOutOfSpan { value: cop_m, min: lo, max: hi });
+        }
+        let x = &self.layout.x_m;
+        let mut w = [0.0; CHANNELS];
+        if cop_m <= lo || cop_m >= hi {
+            // The limit of the tilt: only the end row carries load.
+            let edge = if cop_m <= lo { lo } else { hi };
+            for i in 0..CHANNELS {
+                w[i] = if (x[i] - edge).abs() < 1e-12 { 1.0 } else { 0.0 };
+            }
+        } else {
+            let s2 = 2.0 * sigma_m * sigma_m;
+            let centroid = |mu: f64, w: &mut Channels| {
+                // exp(−(x−μ)²/2σ²) scaled by its largest value, so nothing overflows.
+                let emax = x
+                    .iter()
+                    .map(|&xi| -(xi - mu) * (xi - mu) / s2)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let (mut s, mut sx) = (0.0, 0.0);
+                for i in 0..CHANNELS {
+                    w[i] = (-(x[i] - mu) * (x[i] - mu) / s2 - emax).exp();
+                    s += w[i];
+                    sx += w[i] * x[i];
+                }
+                sx / s
+            };
+            let (mut a, mut b) = (lo - 1.0, hi + 1.0);
+            for _ in 0..200 {
+                let mid = 0.5 * (a + b);
+                if centroid(mid, &mut w) < cop_m {
+                    a = mid;
+                } else {
+                    b = mid;
+                }
+                if b - a < 1e-15 {
+                    break;
+                }
+            }
+            centroid(0.5 * (a + b), &mut w);
+        }
+        let total: f64 = w.iter().sum();
+        for i in 0..CHANNELS {
+            let fi = force_n * w[i] / total;
+            out[i] = cal.offset[i] + fi / cal.gain_n_per_unit[i];
+        }
+        Ok(())
+    }
+}
+
+/// Why contact-detector settings were refused.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum ContactError {
+    /// A threshold is not finite or not positive.
+    #[error("contact `{field}` = {value} N is out of range: must be finite and > 0 N")]
+    BadThreshold { field: &'static str, value: f64 },
+    /// The off threshold is not below the on threshold.
+    #[error("contact off_n = {off_n} N must be below on_n = {on_n} N (hysteresis)")]
+    NoHysteresis { on_n: f64, off_n: f64 },
+    /// The debounce time is negative, non-finite or longer than 1 s.
+    #[error("contact debounce_s = {value} s is out of range: must be in [0, 1] s")]
+    BadDebounce { value: f64 },
+}
+
+/// Hysteresis and debounce settings of a [`ContactDetector`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactSettings {
+    /// Contact begins when the force reaches this, N (default: `40.0` N).
+    pub on_n: f64,
+    /// Contact ends when the force falls to this, N (default: `20.0` N).
+    pub off_n: f64,
+    /// A change is accepted after its condition held this long, s (default: `0.010` s).
+    pub debounce_s: f64,
+}
+
+impl Default for ContactSettings {
+    fn default() -> Self {
+        Self { on_n: 40.0, off_n: 20.0, debounce_s: 0.010 }
+    }
+}
+
+impl ContactSettings {
+    /// Checks the ranges (module docs).
+    pub fn validate(&self) -> Result<(), ContactError> {
+        for (field, value) in [("on_n", self.on_n), ("off_n", self.off_n)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ContactError::BadThreshold { field, value });
+            }
+        }
+        if !(self.off_n < self.on_n) {
+            return Err(ContactError::NoHysteresis { on_n: self.on_n, off_n: self.off_n });
+        }
+        if !(self.debounce_s >= 0.0 && self.debounce_s <= 1.0) {
+            return Err(ContactError::BadDebounce { value: self.debounce_s });
+        }
+        Ok(())
+    }
+}
+
+/// A change of contact reported by [`ContactDetector::step`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ContactEdge {
+    /// Contact began (heel strike).
+    On,
+    /// Contact ended (toe-off).
+    Off,
+}
+
+/// Debounced hysteresis contact detection on one foot's force (module docs). Starts without
+/// contact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactDetector {
+    settings: ContactSettings,
+    contact: bool,
+    /// Time at which the condition for a change began to hold continuously.
+    pending_since: Option<f64>,
+}
+
+impl ContactDetector {
+    /// A detector with validated settings.
+    pub fn new(settings: ContactSettings) -> Result<Self, ContactError> {
+        settings.validate()?;
+        Ok(Self { settings, contact: false, pending_since: None })
+    }
+    /// Replaces the settings (validated); the contact state is kept.
+    pub fn set_settings(&mut self, settings: ContactSettings) -> Result<(), ContactError> {
+        settings.validate()?;
+        self.settings = settings;
+        Ok(())
+    }
+    /// The settings in use.
+    pub fn settings(&self) -> ContactSettings {
+        self.settings
+    }
+    /// The debounced contact state.
+    pub fn contact(&self) -> bool {
+        self.contact
+    }
+    /// Forgets a pending change (after a dropout or a clock fault).
+    pub fn reset_pending(&mut self) {
+        self.pending_since = None;
+    }
+    /// Feeds the force `force_n` (N) measured at `t_s`; returns the accepted change, if any.
+    pub fn step(&mut self, t_s: f64, force_n: f64) -> Option<ContactEdge> {
+        let wants_change = if self.contact {
+            force_n <= self.settings.off_n
+        } else {
+            force_n >= self.settings.on_n
+        };
+        if !wants_change {
+            self.pending_since = None;
+            return None;
+        }
+        let since = *self.pending_since.get_or_insert(t_s);
+        // Times within 1 ns count as equal (a 1 kHz clock summed in floating point drifts).
+        if t_s - since >= self.settings.debounce_s - 1e-9 {
+            self.contact = !self.contact;
+            self.pending_since = None;
+            return Some(if self.contact { ContactEdge::On } else { ContactEdge::Off });
+        }
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_layout_spans_a_realistic_foot() {
+        let l = InsoleLayout::default();
+        let (lo, hi) = l.cop_range_m();
+        assert!((lo - 0.0075).abs() < 1e-12 && (hi - 0.2325).abs() < 1e-12);
+        // Widest row ≈ 0.095 m minus one column pitch (cell centres): |y| ≤ 0.0475·0.75.
+        assert!(l.y_m().iter().all(|y| y.abs() < 0.036));
+    }
+
+    #[test]
+    fn a_single_loaded_cell_puts_the_cop_on_it() {
+        let ins = Insole::default();
+        let mut raw = [0.0; CHANNELS];
+        raw[37] = 250.0;
+        let r = ins.force_and_cop(&raw).unwrap();
+        assert_eq!(r.force_n, 250.0);
+        let c = r.cop.unwrap();
+        assert_eq!((c.x_m, c.y_m), (ins.layout.x_m()[37], ins.layout.y_m()[37]));
+    }
+
+    #[test]
+    fn two_cells_give_the_lever_rule_cop() {
+        // 100 N on row 0 (x = 0.0075) and 300 N on row 15 (x = 0.2325): CoP = (100·0.0075 +
+        // 300·0.2325)/400 = 0.1762 5 m by hand.
+        let ins = Insole::default();
+        let mut raw = [0.0; CHANNELS];
+        raw[1] = 100.0;
+        raw[61] = 300.0;
+        let r = ins.force_and_cop(&raw).unwrap();
+        assert!((r.force_n - 400.0).abs() < 1e-12);
+        assert!((r.cop.unwrap().x_m - 0.17625).abs() < 1e-12);
+    }
+
+    #[test]
+    fn calibration_subtracts_offset_scales_and_clips_negative_cells() {
+        let cal = InsoleCalibration::new(&[10.0; 64], &[0.5; 64]).unwrap();
+        let ins = Insole::new(InsoleLayout::default(), cal);
+        let mut raw = [10.0; CHANNELS];
+        raw[0] = 210.0; // 0.5·200 = 100 N
+        raw[5] = 4.0; // below offset: 0 N, not −3 N
+        let r = ins.force_and_cop(&raw).unwrap();
+        assert!((r.force_n - 100.0).abs() < 1e-12);
+        assert_eq!(Insole::default().force_and_cop(&[0.0; 64]).unwrap().cop, None);
+    }
+
+    #[test]
+    fn synthesis_round_trips_force_and_cop_across_the_span() {
+        let cal = InsoleCalibration::new(&[3.0; 64], &[0.25; 64]).unwrap();
+        let ins = Insole::new(InsoleLayout::default(), cal);
+        let mut raw = [0.0; CHANNELS];
+        for k in 0..=100 {
+            let c = 0.0075 + 0.225 * k as f64 / 100.0;
+            let f = 5.0 + 10.0 * k as f64;
+            ins.synthesize(f, c, &mut raw).unwrap();
+            let r = ins.force_and_cop(&raw).unwrap();
+            assert!((r.force_n - f).abs() < 1e-9 * f, "{k}");
+            assert!((r.cop.unwrap().x_m - c).abs() < 1e-9, "{k}: {:?} vs {c}", r.cop);
+            assert!(r.cop.unwrap().y_m.abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn synthesis_refuses_a_cop_off_the_insole_and_a_negative_force() {
+        let ins = Insole::default();
+        let mut raw = [0.0; CHANNELS];
+        let e = ins.synthesize(100.0, -0.001, &mut raw).unwrap_err().to_string();
+        assert!(e.contains("cop_m = -0.001") && e.contains("[0.0075, 0.2325]"), "{e}");
+        assert!(
+            ins.synthesize(-1.0, 0.1, &mut raw).unwrap_err().to_string().contains("force_n = -1")
+        );
+        assert!(ins.synthesize(f64::NAN, 0.1, &mut raw).is_err());
+    }
+
+    #[test]
+    fn bad_layout_and_calibration_are_named() {
+        let e = InsoleLayout::new(&[0.0; 3], &[0.0; 64]).unwrap_err().to_string();
+        assert!(e.contains("`x_m` has 3 entries"), "{e}");
+        let mut x = *InsoleLayout::default().x_m();
+        x[9] = f64::NAN;
+        let e = InsoleLayout::new(&x, &[0.0; 64]).unwrap_err().to_string();
+        assert!(e.contains("`x_m[9]` = NaN"), "{e}");
+        assert!(InsoleLayout::new(&[0.1; 64], &[0.0; 64]).is_err());
+        let mut g = [1.0; 64];
+        g[63] = 0.0;
+        let e = InsoleCalibration::new(&[0.0; 64], &g).unwrap_err().to_string();
+        assert!(e.contains("`gain_n_per_unit[63]` = 0"), "{e}");
+        let mut raw = [0.0; 64];
+        raw[4] = f64::INFINITY;
+        let e = Insole::default().force_and_cop(&raw).unwrap_err().to_string();
+        assert!(e.contains("channel 4 reads inf"), "{e}");
+    }
+
+    #[test]
+    fn contact_needs_the_threshold_held_for_the_debounce_time() {
+        let mut d = ContactDetector::new(ContactSettings::default()).unwrap();
+        // 1 kHz: 50 N from t = 0; contact accepted at t = 10 ms, not before.
+        for k in 0..10 {
+            assert_eq!(d.step(k as f64 * 1e-3, 50.0), None, "{k}");
+        }
+        assert_eq!(d.step(0.010, 50.0), Some(ContactEdge::On));
+        // A 5 ms dip below the off threshold is ignored; inside the hysteresis band nothing changes.
+        for k in 0..5 {
+            assert_eq!(d.step(0.011 + k as f64 * 1e-3, 10.0), None);
+        }
+        assert_eq!(d.step(0.016, 30.0), None);
+        assert!(d.contact());
+        for k in 0..=10 {
+            let e = d.step(0.020 + k as f64 * 1e-3, 0.0);
+            assert_eq!(e, if k == 10 { Some(ContactEdge::Off) } else { None }, "{k}");
+        }
+    }
+
+    #[test]
+    fn contact_settings_without_hysteresis_are_refused() {
+        let s = ContactSettings { on_n: 20.0, off_n: 20.0, debounce_s: 0.0 };
+        assert!(
+            ContactDetector::new(s)
+                .unwrap_err()
+                .to_string()
+                .contains("off_n = 20 N must be below on_n = 20 N")
+        );
+        let s = ContactSettings { debounce_s: -1.0, ..Default::default() };
+        assert!(s.validate().unwrap_err().to_string().contains("debounce_s = -1"));
+    }
+}

@@ -1,0 +1,738 @@
+//! The insole-driven gait-state machine and the knee-lock schedule (Flynn et al. §4.2–4.3,
+//! Figs 16–17).
+//!
+//! # States (§4.2)
+//! "Swing Phase is determined by the single support phase of the sound leg, Early Stance is defined
+//! as the double support phase after heel strike of the prosthesis, Mid Stance is the single
+//! support phase of the prosthesis, and Late Stance is the double support phase after the sound leg
+//! heel strike." With `P`, `S` the debounced contacts of the prosthesis and the sound foot:
+//!
+//! | state \ (P, S) | (0, 1) | (1, 1) | (1, 0) | (0, 0) |
+//! |---|---|---|---|---|
+//! | [`GaitState::Swing`] (SW) | stay | → ES | → MS (both edges at once) | fallback: no support |
+//! | [`GaitState::EarlyStance`] (ES) | fallback: lift-off before single support | stay | → MS | fallback |
+//! | [`GaitState::MidStance`] (MS) | → SW (both edges at once) | → LS | stay | fallback |
+//! | [`GaitState::LateStance`] (LS) | → SW | stay | fallback: sound lift-off before toe-off | fallback |
+//! | [`GaitState::Fallback`] | → SW (recovered) | stay | stay | stay |
+//!
+//! # Lock schedule (§4.3, Fig. 17)
+//! "The WA mechanism was unlocked based on the center of pressure measurement in the insole. When
+//! the center of pressure passed a certain threshold, the state machine ended the weight
+//! acceptance and locked the energy transfer mechanism." So, per prosthesis stance:
+//! 1. prosthesis heel strike (SW → ES, or SW → MS): **WA lock**, ET unlocked;
+//! 2. the prosthesis CoP reaches `cop_threshold_m` (from the heel) in stance: **WA unlock, ET
+//!    lock** (once per stance);
+//! 3. the knee flexes to `et_release_knee_rad`, or the prosthesis toes off (→ SW): **ET unlock**.
+//!    (The pawl also releases itself mechanically, [`crate::locks::EtPawl`]; the command follows so
+//!    the pawl does not re-seat.)
+//!
+//! In swing both locks are commanded open.
+//!
+//! # Guards and the fallback
+//! The machine never sticks: every state has a time limit (`max_state_s`), an impossible contact
+//! pattern (table above) or a dropped sensor (a non-finite or negative force, a non-finite channel or
+//! knee angle, for longer than `dropout_grace_s`; until then the last good reading is held) all
+//! lead to
+//! [`GaitState::Fallback`]. In the fallback the **WA ratchet is commanded locked and the ET pawl
+//! open**: the knee resists flexion (it cannot buckle under load) but extends freely, the safe
+//! behaviour of a stance-locked passive knee. It leaves the fallback, with the
+//! [`Events::RECOVERED`] flag, at the first unambiguous pattern: all signals valid and the sound
+//! foot alone on the ground (single support of the sound leg, i.e. SW), from which the next
+//! prosthesis heel strike starts a clean stride. The machine starts in the fallback
+//! ([`FallbackReason::Startup`]). A time that is not finite or goes backwards is a
+//! [`FallbackReason::ClockFault`].
+//!
+//! # Run-time tuning
+//! Thresholds live in [`Tunables`]; [`GaitStateMachine::set_tunables`] validates and swaps them
+//! between two steps (a cycle boundary), never in the middle of one.
+//!
+//! `step` is pure in the sense that matters for control: the output depends only on the inputs
+//! and the machine's own state (time is an argument), it allocates nothing, and its work is
+//! bounded (two insoles of 64 channels).
+
+use crate::insole::{
+    Channels, ContactDetector, ContactEdge, ContactError, ContactSettings, Insole,
+};
+use serde::{Deserialize, Serialize};
+
+/// A gait state (§4.2), or the fallback.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum GaitState {
+    /// SW: single support of the sound leg (the prosthesis swings).
+    Swing = 0,
+    /// ES: double support after prosthesis heel strike.
+    EarlyStance = 1,
+    /// MS: single support on the prosthesis.
+    MidStance = 2,
+    /// LS: double support after the sound leg's heel strike.
+    LateStance = 3,
+    /// Safe fallback: WA locked, ET open (module docs).
+    Fallback = 4,
+}
+
+impl GaitState {
+    /// Short name as in the paper ("SW", "ES", "MS", "LS"; "FB" for the fallback).
+    pub fn short_name(self) -> &'static str {
+        match self {
+            GaitState::Swing => "SW",
+            GaitState::EarlyStance => "ES",
+            GaitState::MidStance => "MS",
+            GaitState::LateStance => "LS",
+            GaitState::Fallback => "FB",
+        }
+    }
+}
+
+/// Why the machine is in the fallback.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum FallbackReason {
+    /// The machine has not yet seen an unambiguous pattern since it started.
+    Startup = 0,
+    /// A state lasted longer than its `max_state_s`.
+    Timeout = 1,
+    /// The contacts changed in a way walking cannot (table in the module docs).
+    ImpossibleSequence = 2,
+    /// A sensor gave no valid reading for longer than `dropout_grace_s`.
+    SensorDropout = 3,
+    /// Time was not finite or went backwards.
+    ClockFault = 4,
+}
+
+/// Event flags of one step (a bit set; several may be raised at once).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub struct Events(pub u32);
+
+impl Events {
+    /// Prosthesis heel strike (debounced contact on).
+    pub const HEEL_STRIKE: Events = Events(1 << 0);
+    /// Prosthesis toe-off (debounced contact off).
+    pub const TOE_OFF: Events = Events(1 << 1);
+    /// Sound-leg heel strike.
+    pub const SOUND_HEEL_STRIKE: Events = Events(1 << 2);
+    /// Sound-leg toe-off.
+    pub const SOUND_TOE_OFF: Events = Events(1 << 3);
+    /// The prosthesis CoP passed `cop_threshold_m`: WA unlock, ET lock.
+    pub const COP_THRESHOLD: Events = Events(1 << 4);
+    /// The knee passed `et_release_knee_rad`: ET unlock.
+    pub const ET_RELEASE_ANGLE: Events = Events(1 << 5);
+    /// The state changed this step.
+    pub const STATE_CHANGED: Events = Events(1 << 6);
+    /// Fallback entered: a state lasted too long.
+    pub const TIMEOUT: Events = Events(1 << 7);
+    /// Fallback entered: an impossible contact sequence.
+    pub const IMPOSSIBLE_SEQUENCE: Events = Events(1 << 8);
+    /// Fallback entered: a sensor dropped out for longer than the grace time.
+    pub const SENSOR_DROPOUT: Events = Events(1 << 9);
+    /// An invalid reading this step (held within the grace time).
+    pub const INVALID_SAMPLE: Events = Events(1 << 10);
+    /// Left the fallback.
+    pub const RECOVERED: Events = Events(1 << 11);
+    /// Fallback entered: time not finite or backwards.
+    pub const CLOCK_FAULT: Events = Events(1 << 12);
+
+    /// No event.
+    pub const NONE: Events = Events(0);
+
+    /// Whether every flag of `other` is set.
+    pub fn contains(self, other: Events) -> bool {
+        self.0 & other.0 == other.0 && other.0 != 0
+    }
+    /// Whether no flag is set.
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+    /// Names of the set flags, in bit order (for logs and Python).
+    pub fn names(self) -> impl Iterator<Item = &'static str> {
+        EVENT_NAMES.iter().enumerate().filter(move |(i, _)| self.0 & (1 << i) != 0).map(|(_, n)| *n)
+    }
+}
+
+/// Flag names in bit order.
+pub const EVENT_NAMES: [&str; 13] = [
+    "heel_strike",
+    "toe_off",
+    "sound_heel_strike",
+    "sound_toe_off",
+    "cop_threshold",
+    "et_release_angle",
+    "state_changed",
+    "timeout",
+    "impossible_sequence",
+    "sensor_dropout",
+    "invalid_sample",
+    "recovered",
+    "clock_fault",
+];
+
+impl std::ops::BitOr for Events {
+    type Output = Events;
+    fn bitor(self, rhs: Events) -> Events {
+        Events(self.0 | rhs.0)
+    }
+}
+impl std::ops::BitOrAssign for Events {
+    fn bitor_assign(&mut self, rhs: Events) {
+        self.0 |= rhs.0;
+    }
+}
+
+/// One foot's signal: raw insole channels, or a force and CoP computed elsewhere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+// Fixed size on purpose: the 1 kHz loop may not allocate, so the channels are not boxed.
+#[allow(clippy::large_enum_variant)]
+pub enum FootInput {
+    /// 64 raw channels (calibrated by the machine's insole for that foot).
+    Channels(Channels),
+    /// Vertical force, N, and CoP along the foot from the heel, m (NaN allowed when unloaded).
+    Load {
+        /// Vertical force, N.
+        force_n: f64,
+        /// CoP from the heel, m; NaN = not known (unloaded, or not computed): the CoP threshold
+        /// then cannot fire, but the force still counts.
+        cop_m: f64,
+    },
+}
+
+/// Which leg wears the prosthesis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Side {
+    /// Left leg.
+    Left,
+    /// Right leg (default; Winter's data are right-leg strides).
+    #[default]
+    Right,
+}
+
+/// The inputs of one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GaitInputs {
+    /// Left foot.
+    pub left: FootInput,
+    /// Right foot.
+    pub right: FootInput,
+    /// Prosthesis knee angle, rad (flexion positive).
+    pub knee_angle_rad: f64,
+}
+
+/// Thresholds that may change while the machine runs (swapped between steps).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Tunables {
+    /// Contact hysteresis and debounce, both feet (default: 40 N on, 20 N off, 10 ms).
+    pub contact: ContactSettings,
+    /// Prosthesis CoP from the heel at which WA unlocks and ET locks, m (default: `0.17` m, 71 %
+    /// of the 0.24 m insole: forefoot loading around heel-off; inferred, the paper gives no value).
+    pub cop_threshold_m: f64,
+    /// Knee flexion at which ET is commanded open, rad (default: `0.785` rad = 45°, equal to the
+    /// pawl's mechanical release angle of [`crate::springs::EtCable::default`]).
+    pub et_release_knee_rad: f64,
+    /// Longest time in SW, ES, MS, LS before the fallback, s (default: `[1.5, 0.6, 1.5, 0.6]` s:
+    /// about three times the swing / double-support / single-support times of a slow 1.5 s
+    /// stride).
+    pub max_state_s: [f64; 4],
+    /// How long an invalid reading may be bridged by the last valid one, s (default: `0.05` s).
+    pub dropout_grace_s: f64,
+}
+
+impl Default for Tunables {
+    fn default() -> Self {
+        Self {
+            contact: ContactSettings::default(),
+            cop_threshold_m: 0.17,
+            et_release_knee_rad: 45f64.to_radians(),
+            max_state_s: [1.5, 0.6, 1.5, 0.6],
+            dropout_grace_s: 0.05,
+        }
+    }
+}
+
+/// Why tunables were refused.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum TunablesError {
+    /// Contact settings out of range.
+    #[error("tunables.contact: {0}")]
+    Contact(#[from] ContactError),
+    /// A scalar is out of range.
+    #[error("tunables.{field} = {value} is out of range: {limit}")]
+    OutOfRange { field: &'static str, value: f64, limit: &'static str },
+}
+
+impl Tunables {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), TunablesError> {
+        self.contact.validate()?;
+        let check = |field, value: f64, ok: bool, limit| {
+            if ok { Ok(()) } else { Err(TunablesError::OutOfRange { field, value, limit }) }
+        };
+        let c = self.cop_threshold_m;
+        check("cop_threshold_m", c, c > 0.0 && c < 0.5, "must be in (0, 0.5) m")?;
+        let k = self.et_release_knee_rad;
+        check("et_release_knee_rad", k, k > 0.0 && k < 3.0, "must be in (0, 3) rad")?;
+        const NAMES: [&str; 4] =
+            ["max_state_s[SW]", "max_state_s[ES]", "max_state_s[MS]", "max_state_s[LS]"];
+        for (i, &m) in self.max_state_s.iter().enumerate() {
+            check(NAMES[i], m, (0.05..=60.0).contains(&m), "must be in [0.05, 60] s")?;
+        }
+        let g = self.dropout_grace_s;
+        check("dropout_grace_s", g, (0.0..=1.0).contains(&g), "must be in [0, 1] s")?;
+        Ok(())
+    }
+}
+
+/// Configuration fixed for the life of a machine.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GaitConfig {
+    /// Which leg wears the prosthesis.
+    pub prosthesis_side: Side,
+    /// The left insole (used for `FootInput::Channels`).
+    pub left_insole: Insole,
+    /// The right insole.
+    pub right_insole: Insole,
+    /// Initial thresholds.
+    pub tunables: Tunables,
+}
+
+/// The lock commands sent to the servos.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub struct LockCommands {
+    /// Command the WA ratchet locked.
+    pub wa_lock: bool,
+    /// Command the ET pawl locked.
+    pub et_lock: bool,
+}
+
+/// One foot as the machine saw it this step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FootReading {
+    /// Vertical force, N (the last valid one while `valid` is false).
+    pub force_n: f64,
+    /// CoP from the heel, m; `None` when unloaded.
+    pub cop_m: Option<f64>,
+    /// Debounced contact.
+    pub contact: bool,
+    /// This step's reading was valid.
+    pub valid: bool,
+}
+
+/// The output of one step (`Copy`, fixed size).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Output {
+    /// The state after the step.
+    pub state: GaitState,
+    /// Why the machine is in the fallback (`None` outside it).
+    pub fallback: Option<FallbackReason>,
+    /// Lock commands.
+    pub commands: LockCommands,
+    /// What happened this step.
+    pub events: Events,
+    /// Time spent in `state`, s.
+    pub time_in_state_s: f64,
+    /// The prosthesis foot.
+    pub prosthesis: FootReading,
+    /// The sound foot.
+    pub sound: FootReading,
+}
+
+/// Where the stance is in the lock schedule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum LockPhase {
+    Open,
+    WeightAcceptance,
+    EnergyTransfer,
+    Released,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Foot {
+    insole: Insole,
+    detector: ContactDetector,
+    last: FootReading,
+    last_valid_s: f64,
+}
+
+impl Foot {
+    /// Reads and validates one input; steps the detector on a valid one.
+    fn read(&mut self, t_s: f64, input: &FootInput, events: &mut Events) -> Option<ContactEdge> {
+        let load = match input {
+            FootInput::Channels(raw) => {
+                self.insole.force_and_cop(raw).ok().map(|l| (l.force_n, l.cop.map(|c| c.x_m)))
+            }
+            FootInput::Load { force_n, cop_m } => {
+                if force_n.is_finite() && *force_n >= 0.0 {
+                    Some((*force_n, cop_m.is_finite().then_some(*cop_m)))
+                } else {
+                    None
+                }
+            }
+        };
+        match load {
+            Some((force_n, cop_m)) => {
+                let edge = self.detector.step(t_s, force_n);
+                self.last =
+                    FootReading { force_n, cop_m, contact: self.detector.contact(), valid: true };
+                self.last_valid_s = t_s;
+                edge
+            }
+            None => {
+                *events |= Events::INVALID_SAMPLE;
+                self.detector.reset_pending();
+                self.last.valid = false;
+                None
+            }
+        }
+    }
+}
+
+/// The gait-state machine (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GaitStateMachine {
+    side: Side,
+    tunables: Tunables,
+    prosthesis: Foot,
+    sound: Foot,
+    state: GaitState,
+    fallback: Option<FallbackReason>,
+    entered_s: f64,
+    last_t_s: f64,
+    last_knee_valid_s: f64,
+    phase: LockPhase,
+    started: bool,
+}
+
+impl GaitStateMachine {
+    /// A machine in the fallback ([`FallbackReason::Startup`]).
+    pub fn new(config: GaitConfig) -> Result<Self, TunablesError> {
+        config.tunables.validate()?;
+        let det = ContactDetector::new(config.tunables.contact)?;
+        let (p_ins, s_ins) = match config.prosthesis_side {
+            Side::Left => (config.left_insole, config.right_insole),
+            Side::Right => (config.right_insole, config.left_insole),
+        };
+        let foot = |insole| Foot {
+            insole,
+            detector: det,
+            last: FootReading::default(),
+            last_valid_s: f64::NEG_INFINITY,
+        };
+        Ok(Self {
+            side: config.prosthesis_side,
+            tunables: config.tunables,
+            prosthesis: foot(p_ins),
+            sound: foot(s_ins),
+            state: GaitState::Fallback,
+            fallback: Some(FallbackReason::Startup),
+            entered_s: 0.0,
+            last_t_s: f64::NEG_INFINITY,
+            last_knee_valid_s: f64::NEG_INFINITY,
+            phase: LockPhase::Open,
+            started: false,
+        })
+    }
+
+    /// Validates and installs new thresholds; they apply from the next step.
+    pub fn set_tunables(&mut self, tunables: Tunables) -> Result<(), TunablesError> {
+        tunables.validate()?;
+        self.prosthesis.detector.set_settings(tunables.contact)?;
+        self.sound.detector.set_settings(tunables.contact)?;
+        self.tunables = tunables;
+        Ok(())
+    }
+
+    /// The thresholds in use.
+    pub fn tunables(&self) -> Tunables {
+        self.tunables
+    }
+    /// The current state.
+    pub fn state(&self) -> GaitState {
+        self.state
+    }
+    /// The prosthesis side.
+    pub fn prosthesis_side(&self) -> Side {
+        self.side
+    }
+
+    fn enter(&mut self, t_s: f64, state: GaitState, events: &mut Events) {
+        if state != self.state {
+            self.state = state;
+            self.entered_s = t_s;
+            *events |= Events::STATE_CHANGED;
+        }
+    }
+
+    fn fall_back(&mut self, t_s: f64, reason: FallbackReason, events: &mut Events) {
+        if self.state != GaitState::Fallback {
+            *events |= match reason {
+                FallbackReason::Startup => Events::NONE,
+                FallbackReason::Timeout => Events::TIMEOUT,
+                FallbackReason::ImpossibleSequence => Events::IMPOSSIBLE_SEQUENCE,
+                FallbackReason::SensorDropout => Events::SENSOR_DROPOUT,
+                FallbackReason::ClockFault => Events::CLOCK_FAULT,
+            };
+            self.fallback = Some(reason);
+        } else if reason == FallbackReason::SensorDropout || reason == FallbackReason::ClockFault {
+            // A fault while already in the fallback replaces a milder reason.
+            self.fallback = Some(reason);
+        }
+        self.enter(t_s, GaitState::Fallback, events);
+        self.phase = LockPhase::Open;
+    }
+
+    /// Advances the machine to `t_s` (s) with this step's inputs (module docs).
+    pub fn step(&mut self, t_s: f64, inputs: &GaitInputs) -> Output {
+        let mut ev = Events::NONE;
+        let tn = self.tunables;
+        if !self.started {
+            self.started = true;
+            self.entered_s = t_s;
+        }
+        if !t_s.is_finite() || t_s < self.last_t_s {
+            self.prosthesis.detector.reset_pending();
+            self.sound.detector.reset_pending();
+            self.fall_back(self.last_t_s.max(self.entered_s), FallbackReason::ClockFault, &mut ev);
+            return self.output(self.last_t_s, ev);
+        }
+        self.last_t_s = t_s;
+
+        let (p_in, s_in) = match self.side {
+            Side::Left => (&inputs.left, &inputs.right),
+            Side::Right => (&inputs.right, &inputs.left),
+        };
+        let p_edge = self.prosthesis.read(t_s, p_in, &mut ev);
+        let s_edge = self.sound.read(t_s, s_in, &mut ev);
+        let knee = inputs.knee_angle_rad;
+        if knee.is_finite() {
+            self.last_knee_valid_s = t_s;
+        } else {
+            ev |= Events::INVALID_SAMPLE;
+        }
+        for (edge, on, offf) in [
+            (p_edge, Events::HEEL_STRIKE, Events::TOE_OFF),
+            (s_edge, Events::SOUND_HEEL_STRIKE, Events::SOUND_TOE_OFF),
+        ] {
+            match edge {
+                Some(ContactEdge::On) => ev |= on,
+                Some(ContactEdge::Off) => ev |= offf,
+                None => {}
+            }
+        }
+        let grace = tn.dropout_grace_s;
+        let dropped =
+            [self.prosthesis.last_valid_s, self.sound.last_valid_s, self.last_knee_valid_s]
+                .iter()
+                .any(|&v| t_s - v > grace);
+        let all_valid = self.prosthesis.last.valid && self.sound.last.valid && knee.is_finite();
+        let pattern = (self.prosthesis.last.contact, self.sound.last.contact);
+
+        if dropped {
+            self.fall_back(t_s, FallbackReason::SensorDropout, &mut ev);
+        } else {
+            use GaitState::*;
+            let next = match (self.state, pattern) {
+                (Fallback, (false, true)) if all_valid => Some(Swing),
+                (Fallback, _) => None,
+                (_, (false, false)) => {
+                    self.fall_back(t_s, FallbackReason::ImpossibleSequence, &mut ev);
+                    None
+                }
+                (Swing, (true, true)) => Some(EarlyStance),
+                (Swing, (true, false)) => Some(MidStance),
+                (EarlyStance, (true, false)) => Some(MidStance),
+                (MidStance, (true, true)) => Some(LateStance),
+                (MidStance, (false, true)) | (LateStance, (false, true)) => Some(Swing),
+                (EarlyStance, (false, true)) | (LateStance, (true, false)) => {
+                    self.fall_back(t_s, FallbackReason::ImpossibleSequence, &mut ev);
+                    None
+                }
+                _ => None,
+            };
+            if let Some(n) = next {
+                let from = self.state;
+                if from == Fallback {
+                    ev |= Events::RECOVERED;
+                    self.fallback = None;
+                }
+                self.enter(t_s, n, &mut ev);
+                match (from, n) {
+                    (Swing, EarlyStance) | (Swing, MidStance) => {
+                        self.phase = LockPhase::WeightAcceptance
+                    }
+                    (_, Swing) => self.phase = LockPhase::Open,
+                    _ => {}
+                }
+            }
+            if self.state != Fallback {
+                let limit = tn.max_state_s[self.state as usize];
+                if t_s - self.entered_s > limit {
+                    self.fall_back(t_s, FallbackReason::Timeout, &mut ev);
+                }
+            }
+        }
+
+        // The lock schedule inside a prosthesis stance.
+        if matches!(
+            self.state,
+            GaitState::EarlyStance | GaitState::MidStance | GaitState::LateStance
+        ) {
+            if self.phase == LockPhase::WeightAcceptance
+                && self.prosthesis.last.cop_m.is_some_and(|c| c >= tn.cop_threshold_m)
+            {
+                self.phase = LockPhase::EnergyTransfer;
+                ev |= Events::COP_THRESHOLD;
+            }
+            if self.phase == LockPhase::EnergyTransfer && knee >= tn.et_release_knee_rad {
+                self.phase = LockPhase::Released;
+                ev |= Events::ET_RELEASE_ANGLE;
+            }
+        }
+        self.output(t_s, ev)
+    }
+
+    fn output(&self, t_s: f64, events: Events) -> Output {
+        let commands = LockCommands {
+            wa_lock: self.state == GaitState::Fallback || self.phase == LockPhase::WeightAcceptance,
+            et_lock: self.state != GaitState::Fallback && self.phase == LockPhase::EnergyTransfer,
+        };
+        Output {
+            state: self.state,
+            fallback: self.fallback,
+            commands,
+            events,
+            time_in_state_s: (t_s - self.entered_s).max(0.0),
+            prosthesis: self.prosthesis.last,
+            sound: self.sound.last,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load(f: f64, c: f64) -> FootInput {
+        FootInput::Load { force_n: f, cop_m: c }
+    }
+    fn inputs(p: FootInput, s: FootInput, knee: f64) -> GaitInputs {
+        GaitInputs { right: p, left: s, knee_angle_rad: knee }
+    }
+
+    /// `(duration_s, prosthesis (F, CoP), sound (F, CoP), knee)`.
+    type Segment = (f64, (f64, f64), (f64, f64), f64);
+
+    /// Runs segments at 1 kHz.
+    fn run(m: &mut GaitStateMachine, t0: &mut f64, segs: &[Segment]) -> Vec<Output> {
+        let mut out = Vec::new();
+        for &(d, p, s, k) in segs {
+            let n = (d * 1000.0).round() as usize;
+            for _ in 0..n {
+                out.push(m.step(*t0, &inputs(load(p.0, p.1), load(s.0, s.1), k)));
+                *t0 += 1e-3;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_clean_stride_visits_sw_es_ms_ls_with_the_fig17_lock_schedule() {
+        let mut m = GaitStateMachine::new(GaitConfig::default()).unwrap();
+        let mut t = 0.0;
+        let nan = f64::NAN;
+        // Start in sound-leg single support: recover to SW.
+        let o = run(&mut m, &mut t, &[(0.1, (0.0, nan), (600.0, 0.1), 0.6)]);
+        assert_eq!(o.last().unwrap().state, GaitState::Swing);
+        assert!(o.iter().any(|o| o.events.contains(Events::RECOVERED)));
+        assert_eq!(o.last().unwrap().commands, LockCommands { wa_lock: false, et_lock: false });
+        // Heel strike: ES, WA locked.
+        let o = run(&mut m, &mut t, &[(0.1, (300.0, 0.03), (400.0, 0.2), 0.05)]);
+        assert_eq!(o.last().unwrap().state, GaitState::EarlyStance);
+        assert!(o.iter().any(|o| o.events.contains(Events::HEEL_STRIKE)));
+        assert_eq!(o.last().unwrap().commands, LockCommands { wa_lock: true, et_lock: false });
+        // Sound toe-off: MS; CoP still behind the threshold.
+        let o = run(&mut m, &mut t, &[(0.2, (750.0, 0.12), (0.0, nan), 0.2)]);
+        assert_eq!(o.last().unwrap().state, GaitState::MidStance);
+        assert!(o.last().unwrap().commands.wa_lock);
+        // CoP passes 0.17 m: WA unlock, ET lock.
+        let o = run(&mut m, &mut t, &[(0.05, (750.0, 0.18), (0.0, nan), 0.15)]);
+        assert!(o[0].events.contains(Events::COP_THRESHOLD));
+        assert_eq!(o.last().unwrap().commands, LockCommands { wa_lock: false, et_lock: true });
+        // Sound heel strike: LS; the knee flexes past 45°: ET unlock.
+        let o = run(
+            &mut m,
+            &mut t,
+            &[(0.05, (500.0, 0.2), (300.0, 0.02), 0.5), (0.02, (200.0, 0.22), (500.0, 0.05), 0.8)],
+        );
+        assert_eq!(o.last().unwrap().state, GaitState::LateStance);
+        assert!(o.iter().any(|o| o.events.contains(Events::ET_RELEASE_ANGLE)));
+        assert_eq!(o.last().unwrap().commands, LockCommands { wa_lock: false, et_lock: false });
+        // Toe-off: SW.
+        let o = run(&mut m, &mut t, &[(0.05, (0.0, nan), (700.0, 0.1), 0.9)]);
+        assert_eq!(o.last().unwrap().state, GaitState::Swing);
+        assert!(o.iter().any(|o| o.events.contains(Events::TOE_OFF)));
+    }
+
+    #[test]
+    fn standing_in_double_support_times_out_into_the_stance_safe_fallback() {
+        let mut m = GaitStateMachine::new(GaitConfig::default()).unwrap();
+        let mut t = 0.0;
+        run(
+            &mut m,
+            &mut t,
+            &[(0.1, (0.0, f64::NAN), (600.0, 0.1), 0.6), (0.02, (300.0, 0.05), (400.0, 0.1), 0.1)],
+        );
+        assert_eq!(m.state(), GaitState::EarlyStance);
+        let o = run(&mut m, &mut t, &[(0.7, (350.0, 0.05), (350.0, 0.1), 0.1)]);
+        let fb = o.iter().position(|o| o.events.contains(Events::TIMEOUT)).unwrap();
+        // ES entered at t = 0.110 s (10 ms debounce after 0.100 s); limit 0.6 s: the fallback comes
+        // at t ≈ 0.711 s, i.e. step ≈ 591 of this run (which starts at t = 0.120 s).
+        assert!((589..=593).contains(&fb), "{fb}");
+        assert!((o[fb].time_in_state_s).abs() < 1e-12);
+        assert_eq!(o[fb].fallback, Some(FallbackReason::Timeout));
+        assert_eq!(o[fb].commands, LockCommands { wa_lock: true, et_lock: false });
+    }
+
+    #[test]
+    fn a_nan_insole_is_bridged_for_the_grace_time_then_falls_back() {
+        let mut m = GaitStateMachine::new(GaitConfig::default()).unwrap();
+        let mut t = 0.0;
+        run(&mut m, &mut t, &[(0.1, (0.0, f64::NAN), (600.0, 0.1), 0.6)]);
+        let o = run(&mut m, &mut t, &[(0.1, (0.0, f64::NAN), (f64::NAN, f64::NAN), 0.6)]);
+        assert!(o[0].events.contains(Events::INVALID_SAMPLE) && o[0].state == GaitState::Swing);
+        let k = o.iter().position(|o| o.state == GaitState::Fallback).unwrap();
+        assert!(o[k].events.contains(Events::SENSOR_DROPOUT));
+        assert!((49..=51).contains(&k), "{k}");
+        // The signal returns: recovery to SW.
+        let o = run(&mut m, &mut t, &[(0.05, (0.0, f64::NAN), (600.0, 0.1), 0.6)]);
+        assert_eq!(o.last().unwrap().state, GaitState::Swing);
+    }
+
+    #[test]
+    fn bad_tunables_are_refused_with_the_field_and_the_limit() {
+        let mut m = GaitStateMachine::new(GaitConfig::default()).unwrap();
+        let t = Tunables { cop_threshold_m: 0.9, ..Default::default() };
+        let e = m.set_tunables(t).unwrap_err().to_string();
+        assert!(e.contains("cop_threshold_m = 0.9") && e.contains("(0, 0.5) m"), "{e}");
+        let mut t = Tunables::default();
+        t.max_state_s[2] = 0.0;
+        assert!(m.set_tunables(t).unwrap_err().to_string().contains("max_state_s[MS] = 0"));
+        let mut t = Tunables::default();
+        t.contact.off_n = 50.0;
+        assert!(
+            m.set_tunables(t)
+                .unwrap_err()
+                .to_string()
+                .starts_with("tunables.contact: contact off_n")
+        );
+    }
+
+    #[test]
+    fn time_going_backwards_is_a_clock_fault() {
+        let mut m = GaitStateMachine::new(GaitConfig::default()).unwrap();
+        let mut t = 0.0;
+        run(&mut m, &mut t, &[(0.1, (0.0, f64::NAN), (600.0, 0.1), 0.6)]);
+        let o = m.step(0.05, &inputs(load(0.0, f64::NAN), load(600.0, 0.1), 0.6));
+        assert_eq!(o.fallback, Some(FallbackReason::ClockFault));
+        assert!(o.events.contains(Events::CLOCK_FAULT));
+    }
+}
