@@ -19,19 +19,27 @@
 //! * [`locks`]: WA ratchet and ET pawl as state machines behind servos with latency.
 //! * [`state_machine`]: SW / ES / MS / LS from both insoles, the Fig. 17 lock schedule, guards and
 //!   the fallback.
+//! * [`springs`]: BL spring (mounting geometry), WA spring behind its linkage, ET cable.
+//! * [`knee`]: total knee torque (Eq. 5) and the ET cable's ankle torque for any lock state.
+//! * [`energy`]: energy transfer over a stride (Fig. 9).
 //!
 //! Every per-cycle function (insole read, contact detection, lock step, state-machine step)
 //! allocates nothing and runs a bounded number of iterations.
 
+pub mod energy;
 pub mod insole;
+pub mod knee;
 pub mod locks;
+pub mod springs;
 pub mod state_machine;
 
 pub use insole::{
     CHANNELS, Channels, ContactDetector, ContactSettings, FootLoad, Insole, InsoleCalibration,
     InsoleLayout,
 };
+pub use knee::{Knee, KneeConfig, KneeConfigError, KneeTorque};
 pub use locks::{EtPawl, EtState, KneeLocks, LockState, Servo, WaRatchet, WaState};
+pub use springs::{BaselineSpring, EtCable, WaSpring};
 pub use state_machine::{
     Events, FallbackReason, FootInput, GaitConfig, GaitInputs, GaitState, GaitStateMachine,
     LockCommands, Output, Side, Tunables,

@@ -226,8 +226,9 @@ pub struct Tunables {
     /// Prosthesis CoP from the heel at which WA unlocks and ET locks, m (default: `0.17` m, 71 %
     /// of the 0.24 m insole: forefoot loading around heel-off; inferred, the paper gives no value).
     pub cop_threshold_m: f64,
-    /// Knee flexion at which ET is commanded open, rad (default: `0.785` rad = 45°, equal to the
-    /// pawl's mechanical release angle of [`crate::springs::EtCable::default`]).
+    /// Knee flexion at which ET is commanded open, rad (default: `0.785` rad = 45°: the knee's
+    /// angle near toe-off (Winter 1991: 45.6° at 62 %), and short of the pawl's mechanical release
+    /// at 60° ([`crate::springs::EtCable::default`]), so the servo opens the pawl first).
     pub et_release_knee_rad: f64,
     /// Longest time in SW, ES, MS, LS before the fallback, s (default: `[1.5, 0.6, 1.5, 0.6]` s:
     /// about three times the swing / double-support / single-support times of a slow 1.5 s

@@ -1,0 +1,423 @@
+//! Energy transfer over a stride (Flynn et al. §2.2.3, Fig. 9): the locks scheduled by the gait-state
+//! machine on a reference gait, the passive knee's torque (Eq. 5), the energy its springs store and
+//! release, the cable force, the ankle torque the cable supplies, and the ankle actuator's energy
+//! and peak power with and without energy transfer.
+//!
+//! # Method
+//! The prosthesis follows the reference kinematics (the paper's quasi-static analysis: "both the
+//! knee and the ankle joint angles have been used as an input", §5.2). The reference stride is
+//! resampled at `samples_per_stride` points and replayed for two strides through the
+//! [`GaitStateMachine`] (prosthesis foot = the stride's vertical GRF and CoP; sound foot = the same
+//! signals half a stride later) and the lock models ([`crate::locks`], with their servo latency);
+//! the second stride, which starts at a clean heel strike, is reported.
+//!
+//! The **cable tension** has two models ([`EtModel`]):
+//! * [`EtModel::TorqueMatched`] (the paper's): "the knee torque can be calculated as the summation
+//!   of the torques of the BL spring and the ET mechanism, which must equal the Winter target
+//!   torque, solving this for the tension in the cable". While the pawl is engaged and its moment
+//!   arm `h_k` is positive, `F = clamp((T_ref − T_BL − T_WA) / h_k, 0, F_max)`: zero when the
+//!   reference needs less extension torque than the springs give (a cable cannot push), capped
+//!   at `max_force_n` where `h_k → 0` near the release angle. This is a design target: it assumes
+//!   the cable length can be tuned to give that tension (the paper tuned lever positions and cable
+//!   length by hand, §4.3); the tension that the *reference* kinematics would give a fixed cable is
+//!   the other model.
+//! * [`EtModel::StiffCable`]: the cable as the stiff spring of [`crate::springs::EtCable`], its
+//!   stretch from the reference knee and ankle angles since the pawl engaged. This is what a fixed
+//!   cable does if the joints follow Winter's kinematics exactly; since the ankle plantarflexes in
+//!   push-off faster than the knee lever pays out cable, the cable goes slack early (the paper: "the
+//!   ankle angle slightly trails what it would if it were a normal gait cycle" once energy is
+//!   transferred, i.e. the kinematics change; the quasi-static model cannot show that).
+//!
+//! The ankle torque of the cable `T_a,ET = −F h_a` is "equal to the reduction of torque of the
+//! ankle actuator": the direct-drive actuator supplies `T_act = T_ref − T_a,ET`, with power
+//! `P = T_act θ̇_a`. The actuator **energy** is its positive work per stride `E⁺ = ∫ max(P, 0) dt`
+//! (a motor without regeneration; the paper's "total consumption of 22 J per step"), and the
+//! **peak power** is `max P`. (The MACCEPA ankle of `ankle-core` is not used here yet: the series
+//! spring changes the motor's velocity, not the joint torque the cable relieves.)
+//!
+//! **CoP when the gait has none** (Winter 1991 has GRF but no CoP): the CoP of Winter 2009's real
+//! stride, mapped by stance fraction (`s = pct / toe_off_pct`, CoP_2009 at `s × 60.87 %`). The
+//! report says which CoP was used ([`CopSource`]).
+//!
+//! Work and energy integrals use the gait's periodic trapezoidal weights
+//! ([`GaitCycle::work_of`]); spring energy "stored" and "released" sum the positive and negative
+//! changes of each spring's energy over the periodic stride. Units J, W, N, N·m.
+
+use crate::knee::Knee;
+use crate::locks::{EtState, WaState};
+use crate::state_machine::{
+    FootInput, GaitConfig, GaitInputs, GaitState, GaitStateMachine, Tunables, TunablesError,
+};
+use ankle_core::{GaitCycle, GaitError, Work};
+
+/// How the cable tension is found (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EtModel {
+    /// The tension that makes Eq. 5 equal the reference knee torque, capped at `max_force_n`.
+    TorqueMatched {
+        /// Cap on the tension, N (default: `1500.0` N, about twice the paper's expected 650 N).
+        max_force_n: f64,
+    },
+    /// The stiff cable stretched by the reference kinematics.
+    StiffCable,
+}
+
+impl Default for EtModel {
+    fn default() -> Self {
+        EtModel::TorqueMatched { max_force_n: 1500.0 }
+    }
+}
+
+/// Options of [`energy_transfer`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnergyOptions {
+    /// Samples per stride (default: `1000`; in [50, 100000]).
+    pub samples_per_stride: usize,
+    /// Cable model (default: [`EtModel::TorqueMatched`]).
+    pub et_model: EtModel,
+    /// State-machine thresholds (default: [`Tunables::default`]).
+    pub tunables: Tunables,
+}
+
+impl Default for EnergyOptions {
+    fn default() -> Self {
+        Self {
+            samples_per_stride: 1000,
+            et_model: EtModel::default(),
+            tunables: Tunables::default(),
+        }
+    }
+}
+
+/// Which centre of pressure drove the CoP threshold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CopSource {
+    /// The gait's own CoP.
+    Measured,
+    /// Winter 2009's CoP mapped by stance fraction (module docs).
+    Winter2009ByStanceFraction,
+}
+
+/// Why the analysis could not run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EnergyError {
+    /// The gait is still per kg.
+    #[error(
+        "energy transfer needs a gait scaled to a body mass (torques in N·m); call scaled(mass_kg=…) first"
+    )]
+    NotScaled,
+    /// The gait has no vertical GRF.
+    #[error(
+        "energy transfer needs the gait's vertical GRF to drive the state machine; `{name}` has none"
+    )]
+    NoGrf { name: String },
+    /// The gait has no toe-off.
+    #[error("energy transfer needs a toe-off in the gait's contact data; `{name}` has none")]
+    NoToeOff { name: String },
+    /// A numeric option is out of range.
+    #[error("energy transfer option {field} = {value} is out of range: {limit}")]
+    OutOfRange { field: &'static str, value: f64, limit: &'static str },
+    /// The tunables are out of range.
+    #[error("energy transfer: {0}")]
+    Tunables(#[from] TunablesError),
+    /// Resampling failed.
+    #[error("energy transfer: {0}")]
+    Gait(#[from] GaitError),
+    /// The state machine never reached a clean stance in the replay.
+    #[error(
+        "energy transfer: the state machine found no clean prosthesis stance in the replay (state at the end: {state:?}); check the contact thresholds against the gait's GRF"
+    )]
+    NoStance { state: GaitState },
+}
+
+/// The stride, sample by sample, and its totals (module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnergyTransfer {
+    /// Time from heel strike, s.
+    pub time_s: Vec<f64>,
+    /// Gait percentage.
+    pub gait_pct: Vec<f64>,
+    /// Gait state per sample.
+    pub state: Vec<GaitState>,
+    /// WA lock commanded.
+    pub wa_command: Vec<bool>,
+    /// ET lock commanded.
+    pub et_command: Vec<bool>,
+    /// WA ratchet actually locked.
+    pub wa_locked: Vec<bool>,
+    /// ET pawl actually locked.
+    pub et_locked: Vec<bool>,
+    /// Reference knee torque, N·m.
+    pub knee_torque_reference_nm: Vec<f64>,
+    /// Eq. 5, N·m.
+    pub knee_torque_model_nm: Vec<f64>,
+    /// WA term, N·m.
+    pub wa_torque_nm: Vec<f64>,
+    /// BL term, N·m.
+    pub bl_torque_nm: Vec<f64>,
+    /// ET term, N·m.
+    pub et_torque_nm: Vec<f64>,
+    /// Cable tension, N.
+    pub cable_force_n: Vec<f64>,
+    /// Ankle torque of the cable, N·m (≤ 0).
+    pub ankle_et_torque_nm: Vec<f64>,
+    /// Reference ankle torque = actuator torque without ET, N·m.
+    pub ankle_torque_reference_nm: Vec<f64>,
+    /// Actuator torque with ET, N·m.
+    pub ankle_actuator_torque_nm: Vec<f64>,
+    /// Actuator power without ET, W.
+    pub ankle_power_without_et_w: Vec<f64>,
+    /// Actuator power with ET, W.
+    pub ankle_power_with_et_w: Vec<f64>,
+    /// Reference knee work, J.
+    pub knee_work_reference_j: Work,
+    /// Work of the passive knee (Eq. 5 along the reference kinematics), J.
+    pub knee_work_model_j: Work,
+    /// BL spring energy stored / released over the stride, J (both ≥ 0).
+    pub bl_stored_j: f64,
+    /// See `bl_stored_j`.
+    pub bl_released_j: f64,
+    /// WA spring energy stored / released, J.
+    pub wa_stored_j: f64,
+    /// See `wa_stored_j`.
+    pub wa_released_j: f64,
+    /// Work the knee does on the cable `∫ T_ET θ̇_k dt`, J.
+    pub cable_work_from_knee_j: f64,
+    /// Work the cable does on the ankle `∫ T_a,ET θ̇_a dt`, J.
+    pub cable_work_to_ankle_j: f64,
+    /// Peak cable tension, N.
+    pub peak_cable_force_n: f64,
+    /// Samples where the torque-matched tension hit its cap.
+    pub capped_samples: usize,
+    /// Actuator positive work per stride without ET, J.
+    pub ankle_energy_without_et_j: f64,
+    /// Actuator positive work per stride with ET, J.
+    pub ankle_energy_with_et_j: f64,
+    /// Actuator peak power without ET, W.
+    pub ankle_peak_power_without_et_w: f64,
+    /// Actuator peak power with ET, W.
+    pub ankle_peak_power_with_et_w: f64,
+    /// The CoP that drove the schedule.
+    pub cop_source: CopSource,
+}
+
+impl EnergyTransfer {
+    /// `1 − E⁺_with / E⁺_without` (the paper's ≈ 30 %).
+    pub fn energy_reduction(&self) -> f64 {
+        1.0 - self.ankle_energy_with_et_j / self.ankle_energy_without_et_j
+    }
+    /// `1 − P_peak,with / P_peak,without` (the paper's ≈ 25 %).
+    pub fn peak_power_reduction(&self) -> f64 {
+        1.0 - self.ankle_peak_power_with_et_w / self.ankle_peak_power_without_et_w
+    }
+}
+
+/// Winter 2009's toe-off, % (frame 70 of 28…97).
+const W2009_TOE_OFF_PCT: f64 = 42.0 / 69.0 * 100.0;
+
+/// Runs the analysis (module docs). Not a per-cycle function: it allocates the report.
+pub fn energy_transfer(
+    gait: &GaitCycle,
+    knee: &Knee,
+    opts: &EnergyOptions,
+) -> Result<EnergyTransfer, EnergyError> {
+    if gait.mass_kg().is_none() {
+        return Err(EnergyError::NotScaled);
+    }
+    let n = opts.samples_per_stride;
+    if !(50..=100_000).contains(&n) {
+        return Err(EnergyError::OutOfRange {
+            field: "samples_per_stride",
+            value: n as f64,
+            limit: "must be in [50, 100000]",
+        });
+    }
+    if let EtModel::TorqueMatched { max_force_n } = opts.et_model
+        && !(max_force_n > 0.0 && max_force_n <= 1e5)
+    {
+        return Err(EnergyError::OutOfRange {
+            field: "max_force_n",
+            value: max_force_n,
+            limit: "must be in (0, 1e5] N",
+        });
+    }
+    opts.tunables.validate()?;
+    if gait.grf_vertical_n().is_none() {
+        return Err(EnergyError::NoGrf { name: gait.name().to_string() });
+    }
+    let toe_off = gait
+        .toe_off_pct()
+        .ok_or_else(|| EnergyError::NoToeOff { name: gait.name().to_string() })?;
+    let g = gait.resampled(n)?;
+    let w09 = GaitCycle::winter2009();
+    let measured = g.cop_from_heel_m().is_some();
+    let cop_source =
+        if measured { CopSource::Measured } else { CopSource::Winter2009ByStanceFraction };
+    let grf = g.grf_vertical_n().expect("checked above");
+    let cop_at = |i: usize| -> f64 {
+        let i = i % n;
+        match g.cop_from_heel_m() {
+            Some(c) => c[i],
+            None => {
+                let s = g.gait_pct()[i] / toe_off;
+                if s < 1.0 {
+                    w09.sample(s * W2009_TOE_OFF_PCT / 100.0).cop_from_heel_m
+                } else {
+                    f64::NAN
+                }
+            }
+        }
+    };
+    let (ka, aa) = (g.knee_angle_rad(), g.ankle_angle_rad());
+    let (kv, av) = (g.knee_velocity_rad_s(), g.ankle_velocity_rad_s());
+    let (kt, at) = (g.knee_torque_nm(), g.ankle_torque_nm());
+    let dt = g.stride_s() / n as f64;
+
+    let mut sm =
+        GaitStateMachine::new(GaitConfig { tunables: opts.tunables, ..Default::default() })?;
+    let mut locks = knee.locks();
+    let mut r = EnergyTransfer {
+        time_s: Vec::with_capacity(n),
+        gait_pct: g.gait_pct().to_vec(),
+        state: Vec::with_capacity(n),
+        wa_command: Vec::with_capacity(n),
+        et_command: Vec::with_capacity(n),
+        wa_locked: Vec::with_capacity(n),
+        et_locked: Vec::with_capacity(n),
+        knee_torque_reference_nm: kt.to_vec(),
+        knee_torque_model_nm: Vec::with_capacity(n),
+        wa_torque_nm: Vec::with_capacity(n),
+        bl_torque_nm: Vec::with_capacity(n),
+        et_torque_nm: Vec::with_capacity(n),
+        cable_force_n: Vec::with_capacity(n),
+        ankle_et_torque_nm: Vec::with_capacity(n),
+        ankle_torque_reference_nm: at.to_vec(),
+        ankle_actuator_torque_nm: Vec::with_capacity(n),
+        ankle_power_without_et_w: Vec::with_capacity(n),
+        ankle_power_with_et_w: Vec::with_capacity(n),
+        knee_work_reference_j: g.knee_work_j(),
+        knee_work_model_j: Work::default(),
+        bl_stored_j: 0.0,
+        bl_released_j: 0.0,
+        wa_stored_j: 0.0,
+        wa_released_j: 0.0,
+        cable_work_from_knee_j: 0.0,
+        cable_work_to_ankle_j: 0.0,
+        peak_cable_force_n: 0.0,
+        capped_samples: 0,
+        ankle_energy_without_et_j: 0.0,
+        ankle_energy_with_et_j: 0.0,
+        ankle_peak_power_without_et_w: 0.0,
+        ankle_peak_power_with_et_w: 0.0,
+        cop_source,
+    };
+    let mut u_bl = Vec::with_capacity(n);
+    let mut u_wa = Vec::with_capacity(n);
+    let cfg = knee.config();
+    let mut stance_seen = false;
+    for k in 0..2 * n {
+        let i = k % n;
+        let t = k as f64 * dt;
+        let j = (i + n / 2) % n; // the sound leg, half a stride later
+        let inputs = GaitInputs {
+            right: FootInput::Load { force_n: grf[i].max(0.0), cop_m: cop_at(i) },
+            left: FootInput::Load { force_n: grf[j].max(0.0), cop_m: cop_at(j) },
+            knee_angle_rad: ka[i],
+        };
+        let out = sm.step(t, &inputs);
+        let (ls, _) = locks.step(t, out.commands.wa_lock, out.commands.et_lock, ka[i], aa[i]);
+        if k < n {
+            continue;
+        }
+        if matches!(out.state, GaitState::EarlyStance | GaitState::MidStance) {
+            stance_seen = true;
+        }
+        let tq = knee.torque(ka[i], aa[i], &ls);
+        let cable = match (opts.et_model, ls.et) {
+            (EtModel::StiffCable, _) | (_, EtState::Unlocked) => knee.cable(ka[i], aa[i], ls.et),
+            (EtModel::TorqueMatched { max_force_n }, EtState::Locked { .. }) => {
+                let h = cfg.et.knee_moment_arm_m(ka[i]);
+                if h > 0.0 && ka[i] < cfg.et.release_knee_rad {
+                    let want = (kt[i] - tq.bl_nm - tq.wa_nm) / h;
+                    if want > max_force_n {
+                        r.capped_samples += 1;
+                    }
+                    cfg.et.with_force(ka[i], aa[i], want.clamp(0.0, max_force_n))
+                } else {
+                    Default::default()
+                }
+            }
+        };
+        let total = tq.wa_nm + tq.bl_nm + cable.knee_torque_nm;
+        r.time_s.push(t - g.stride_s());
+        r.state.push(out.state);
+        r.wa_command.push(out.commands.wa_lock);
+        r.et_command.push(out.commands.et_lock);
+        r.wa_locked.push(matches!(ls.wa, WaState::Locked { .. }));
+        r.et_locked.push(matches!(ls.et, EtState::Locked { .. }));
+        r.knee_torque_model_nm.push(total);
+        r.wa_torque_nm.push(tq.wa_nm);
+        r.bl_torque_nm.push(tq.bl_nm);
+        r.et_torque_nm.push(cable.knee_torque_nm);
+        r.cable_force_n.push(cable.force_n);
+        r.ankle_et_torque_nm.push(cable.ankle_torque_nm);
+        let act = at[i] - cable.ankle_torque_nm;
+        r.ankle_actuator_torque_nm.push(act);
+        r.ankle_power_without_et_w.push(at[i] * av[i]);
+        r.ankle_power_with_et_w.push(act * av[i]);
+        r.peak_cable_force_n = r.peak_cable_force_n.max(cable.force_n);
+        u_bl.push(tq.bl_energy_j);
+        u_wa.push(tq.wa_energy_j);
+    }
+    if !stance_seen {
+        return Err(EnergyError::NoStance { state: sm.state() });
+    }
+    let knee_power: Vec<f64> = r.knee_torque_model_nm.iter().zip(kv).map(|(t, w)| -t * w).collect();
+    r.knee_work_model_j = g.work_of(&knee_power);
+    let from_knee: Vec<f64> = r.et_torque_nm.iter().zip(kv).map(|(t, w)| t * w).collect();
+    r.cable_work_from_knee_j = g.work_of(&from_knee).net;
+    let to_ankle: Vec<f64> = r.ankle_et_torque_nm.iter().zip(av).map(|(t, w)| t * w).collect();
+    r.cable_work_to_ankle_j = g.work_of(&to_ankle).net;
+    (r.bl_stored_j, r.bl_released_j) = stored_released(&u_bl);
+    (r.wa_stored_j, r.wa_released_j) = stored_released(&u_wa);
+    r.ankle_energy_without_et_j = g.work_of(&r.ankle_power_without_et_w).positive;
+    r.ankle_energy_with_et_j = g.work_of(&r.ankle_power_with_et_w).positive;
+    let peak = |p: &[f64]| p.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    r.ankle_peak_power_without_et_w = peak(&r.ankle_power_without_et_w);
+    r.ankle_peak_power_with_et_w = peak(&r.ankle_power_with_et_w);
+    Ok(r)
+}
+
+/// Sums of the positive and of the negative changes of a periodic energy series, both ≥ 0.
+fn stored_released(u: &[f64]) -> (f64, f64) {
+    let n = u.len();
+    let (mut up, mut down) = (0.0, 0.0);
+    for i in 0..n {
+        let d = u[(i + 1) % n] - u[i];
+        if d > 0.0 {
+            up += d;
+        } else {
+            down -= d;
+        }
+    }
+    (up, down)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stored_and_released_balance_over_a_periodic_series() {
+        let u: Vec<f64> = (0..100).map(|i| (i as f64 * 0.0628).sin().powi(2)).collect();
+        let (a, b) = stored_released(&u);
+        assert!((a - b).abs() < 1e-12 && a > 1.9);
+    }
+
+    #[test]
+    fn a_per_kg_gait_is_refused() {
+        let e =
+            energy_transfer(&GaitCycle::winter1991(), &Knee::default(), &EnergyOptions::default());
+        assert_eq!(e.unwrap_err(), EnergyError::NotScaled);
+    }
+}
