@@ -1,0 +1,138 @@
+//! Energy transfer on Winter 1991 at 80 kg and 1 stride/s (the paper's conditions, Flynn et al.
+//! §2.2.3 and Fig. 9): identities of the energy bookkeeping, and the paper's figures beside ours.
+
+use ankle_core::GaitCycle;
+use knee_core::energy::{CopSource, EnergyOptions, EnergyTransfer, EtModel, energy_transfer};
+use knee_core::{Knee, Tunables};
+
+fn gait() -> GaitCycle {
+    GaitCycle::winter1991().scaled_to(80.0, 1.0).unwrap()
+}
+
+fn run(model: EtModel, n: usize) -> EnergyTransfer {
+    let opts = EnergyOptions { et_model: model, samples_per_stride: n, ..Default::default() };
+    energy_transfer(&gait(), &Knee::default(), &opts).unwrap()
+}
+
+#[test]
+fn reference_knee_work_is_the_foundations_minus_13_09_j_beside_the_papers_13_j() {
+    // `cargo run -p ankled` (the foundation, a separate code path over the 50 source samples)
+    // measures −13.09 J; the paper: "the knee … needing to dissipate around 13J per step".
+    let r = run(EtModel::default(), 1000);
+    assert!((r.knee_work_reference_j.net + 13.09).abs() < 0.05, "{:?}", r.knee_work_reference_j);
+    assert!((r.knee_work_reference_j.net.abs() - 13.0).abs() < 0.5);
+    assert_eq!(r.cop_source, CopSource::Winter2009ByStanceFraction);
+}
+
+#[test]
+fn the_stiff_cable_delivers_what_the_knee_puts_in_minus_what_is_lost_at_release() {
+    // ∫T_ET θ̇_k dt − ∫T_a,ET θ̇_a dt = energy left in the cable when the pawl opens, F²/2k_c at
+    // each locked → unlocked sample (the cable is slack at the start of the stride).
+    let r = run(EtModel::StiffCable, 5000);
+    let k = Knee::default().config().et.stiffness_n_per_m;
+    let mut lost = 0.0;
+    for i in 1..r.et_locked.len() {
+        if r.et_locked[i - 1] && !r.et_locked[i] {
+            lost += r.cable_force_n[i - 1].powi(2) / (2.0 * k);
+        }
+    }
+    let balance = r.cable_work_from_knee_j - r.cable_work_to_ankle_j;
+    assert!(r.cable_work_from_knee_j > 1.0, "{r:?}");
+    assert!(
+        (balance - lost).abs() < 0.02 * r.cable_work_from_knee_j,
+        "balance {balance} J, lost {lost} J"
+    );
+}
+
+#[test]
+fn the_passive_knees_net_work_is_what_the_cable_and_the_wa_release_take_out() {
+    // BL is conservative (net 0 over the periodic stride); the WA spring loses what it holds when
+    // the ratchet opens; the cable takes ∫T_ET θ̇_k dt. So W_model = −W_cable − Σ U_WA(unlock).
+    let r = run(EtModel::StiffCable, 5000);
+    let knee = Knee::default();
+    let g = gait().resampled(5000).unwrap();
+    let wa = knee.config().wa;
+    // Reconstruct U_WA from the WA torque: U = T² / (2 k_rot).
+    let krot = wa.rotational_stiffness_nm_per_rad();
+    let mut wa_lost = 0.0;
+    for i in 1..r.wa_locked.len() {
+        if r.wa_locked[i - 1] && !r.wa_locked[i] {
+            wa_lost += r.wa_torque_nm[i - 1].powi(2) / (2.0 * krot);
+        }
+    }
+    let want = -r.cable_work_from_knee_j - wa_lost;
+    assert!(
+        (r.knee_work_model_j.net - want).abs() < 0.02 * want.abs(),
+        "{} vs {want}",
+        r.knee_work_model_j.net
+    );
+    assert_eq!(g.len(), r.time_s.len());
+}
+
+#[test]
+fn without_an_et_lock_the_actuator_energy_is_unchanged() {
+    // A CoP threshold the foot never reaches: ET never locks (and WA stays locked all stance).
+    let t = Tunables { cop_threshold_m: 0.49, ..Default::default() };
+    let opts = EnergyOptions { tunables: t, ..Default::default() };
+    let r = energy_transfer(&gait(), &Knee::default(), &opts).unwrap();
+    assert!(r.et_locked.iter().all(|&b| !b) && r.cable_force_n.iter().all(|&f| f == 0.0));
+    assert_eq!(r.ankle_energy_with_et_j, r.ankle_energy_without_et_j);
+    assert_eq!(r.energy_reduction(), 0.0);
+}
+
+#[test]
+fn locks_follow_the_fig17_schedule_on_winter1991() {
+    // HS at 0 %; the 40 N contact threshold is crossed in the first 2 % (GRF 0.64 → 2.92 N/kg),
+    // + 10 ms debounce + 20 ms servo latency. The mapped Winter 2009 CoP reaches 0.17 m at 35.8 % of
+    // Winter 2009's stride, i.e. stance fraction 0.588, × Winter 1991's toe-off.
+    let r = run(EtModel::default(), 1000);
+    let first = |v: &[bool]| v.iter().position(|&b| b).map(|i| r.gait_pct[i]).unwrap();
+    let last = |v: &[bool]| v.iter().rposition(|&b| b).map(|i| r.gait_pct[i]).unwrap();
+    let to = gait().toe_off_pct().unwrap();
+    let switch = 35.8 / (42.0 / 69.0 * 100.0) * to + 2.0; // + latency
+    assert!(first(&r.wa_locked) < 5.0, "{}", first(&r.wa_locked));
+    assert!(
+        (last(&r.wa_locked) - switch).abs() < 1.5,
+        "WA until {} vs {switch}",
+        last(&r.wa_locked)
+    );
+    assert!((first(&r.et_locked) - switch).abs() < 1.5);
+    // ET opens on the 45° command (Winter 1991 passes 45° at ≈ 61.8 %) + 20 ms.
+    assert!((last(&r.et_locked) - 63.8).abs() < 1.0, "ET until {}", last(&r.et_locked));
+    assert!(r.wa_locked.iter().zip(&r.et_locked).all(|(a, b)| !(*a && *b)));
+}
+
+#[test]
+fn energy_transfer_lowers_ankle_energy_and_peak_power_beside_the_papers_30_and_25_percent() {
+    // Paper (Fig. 9): ≈ 30 % less energy (7 J of 22 J per step) and 25 % less peak power. Our
+    // figures differ because the cable tension is found from our inferred geometry and defaults
+    // (the paper publishes none), the actuator energy is taken as positive work of the embedded
+    // data's spline derivative (27.6 J, not 22 J), and both cable models are quasi-static. The test
+    // checks the direction and a band of ±15 points around the paper's reductions, not a match.
+    for model in [EtModel::default(), EtModel::StiffCable] {
+        let r = run(model, 1000);
+        let (de, dp) = (r.energy_reduction(), r.peak_power_reduction());
+        assert!(de > 0.15 && de < 0.45, "{model:?}: energy −{:.1} %", 100.0 * de);
+        assert!(dp > 0.10 && dp < 0.40, "{model:?}: peak power −{:.1} %", 100.0 * dp);
+        // The saving cannot exceed what the cable delivered to the ankle.
+        let saved = r.ankle_energy_without_et_j - r.ankle_energy_with_et_j;
+        assert!(saved <= r.cable_work_to_ankle_j + 1e-9, "{saved} > {}", r.cable_work_to_ankle_j);
+    }
+}
+
+#[test]
+fn bad_options_are_refused_with_the_field() {
+    let opts = EnergyOptions { samples_per_stride: 10, ..Default::default() };
+    let e = energy_transfer(&gait(), &Knee::default(), &opts).unwrap_err().to_string();
+    assert!(e.contains("samples_per_stride = 10") && e.contains("[50, 100000]"), "{e}");
+    let opts = EnergyOptions {
+        et_model: EtModel::TorqueMatched { max_force_n: -5.0 },
+        ..Default::default()
+    };
+    assert!(
+        energy_transfer(&gait(), &Knee::default(), &opts)
+            .unwrap_err()
+            .to_string()
+            .contains("max_force_n = -5")
+    );
+}
