@@ -35,5 +35,8 @@ pub mod interp;
 // --- MACCEPA actuator and motor (issue 3) ---
 
 // --- parallel spring, cam, bench analysis (issue 4) ---
+pub mod bench_analysis;
+pub mod cam;
+pub mod spring;
 
 pub use gait::{GaitCycle, GaitError, GaitSample, Work};
