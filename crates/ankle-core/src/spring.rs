@@ -54,20 +54,24 @@
 //!
 //! | row                  | paper E⁺/M J/kg | paper P⁺/M W/kg | paper T/M N·m/kg | Winter E⁺/M | Winter P⁺/M | Winter T/M |
 //! |----------------------|--------|--------|--------|--------|--------|--------|
-//! | Desired (no spring)  | 0.2384 | 3.6601 | 1.5475 | 0.3210 | 3.1943 | 1.5942 |
-//! | PEA₁ w = [0 0 1]     | 0.1215 | 1.0806 | 0.4404 | 0.2574 | 1.7940 | 0.6766 |
-//! | PEA₁ w = [1 1 1]     | 0.1256 | 0.4719 | 0.4996 | 0.2302 | 1.5136 | 0.7564 |
-//! | PEA₃ w = [0 0 1]     | 0.0849 | 1.3111 | 0.2257 | 0.2471 | 1.6985 | 0.6405 |
-//! | PEA₃ w = [1 1 1]     | 0.0758 | 0.3337 | 0.3970 | 0.2292 | 1.4966 | 0.7150 |
+//! | Desired (no spring)  | 0.2384 | 3.6601 | 1.5475 | 0.3441 | 3.2630 | 1.6880 |
+//! | PEA₁ w = [0 0 1]     | 0.1215 | 1.0806 | 0.4404 | 0.3301 | 1.4143 | 0.6009 |
+//! | PEA₁ w = [1 1 1]     | 0.1256 | 0.4719 | 0.4996 | 0.3245 | 0.8673 | 0.7901 |
+//! | PEA₃ w = [0 0 1]     | 0.0849 | 1.3111 | 0.2257 | 0.3330 | 1.6202 | 0.5328 |
+//! | PEA₃ w = [1 1 1]     | 0.0758 | 0.3337 | 0.3970 | 0.2874 | 0.7776 | 0.8117 |
 //!
-//! What carries over: the spring removes most of the torque and power (T/M falls by ≈55 %, P⁺/M
-//! by ≈53 %), and the components plateau in `n` (see [`degree_sweep`]). What does not: the
-//! size of the gain from PEA₁ to PEA₃, and the absolute E⁺. A passive spring's torque is a
+//! What carries over: the spring removes most of the peak torque and peak power (PEA₃ with
+//! w = [1 1 1]: T/M −52 %, P⁺/M −76 %; the paper: −74 %, −91 %), the components plateau in `n`
+//! (see [`degree_sweep`]), and weighting torque alone buys torque with power (PEA₃ w = [0 0 1]
+//! has the lowest T/M and twice the P⁺/M of w = [1 1 1]). What does not: the size of the gain
+//! from PEA₁ to PEA₃ (w = [1 1 1]: E⁺ −11 %, P⁺ −10 %, T +3 % on Winter; the paper: −40 %, −29 %,
+//! −21 %), and the absolute E⁺. A passive spring's torque is a
 //! function of θ alone, so wherever the data pass the same θ twice with different torque
 //! (loading and unloading), `T_a` must cover half that difference whatever the spring; and
 //! `∮T_p dθ = 0` over a closed stride, so `E⁺ ≥ ∮T_d dθ` (the net ankle work, ≈0.22 J/kg for
-//! Winter's natural cadence). Winter's push-off loop is much wider than Palmer's, so both floors
-//! sit well above the paper's PEA₃ figures. These are what the data give; the method is not tuned
+//! Winter's natural cadence, above the paper's 0.0758 J/kg). The paper describes its trajectory
+//! as having "a small hysteresis loop" (its Fig 3); Winter's torque–angle loop is wide at push-off,
+//! so both floors sit well above the paper's PEA₃ figures. These are what the data give; the method is not tuned
 //! to the paper's numbers.
 
 use clarabel::algebra::CscMatrix;
