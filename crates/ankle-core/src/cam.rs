@@ -168,7 +168,11 @@ impl Cam {
         let rp = positive("prime_radius_m", prime_radius_m)?;
         let rf = positive("roller_radius_m", roller_radius_m)?;
         if !c_m2.is_finite() {
-            return Err(CamError::BadParameter { field: "c_m2", value: c_m2, limit: "must be finite" });
+            return Err(CamError::BadParameter {
+                field: "c_m2",
+                value: c_m2,
+                limit: "must be finite",
+            });
         }
         if !(eccentricity_m.abs() < rp) {
             return Err(CamError::BadParameter {
@@ -184,7 +188,11 @@ impl Cam {
     /// The same cam with another constant c (m²).
     pub fn with_c(&self, c_m2: f64) -> Result<Self, CamError> {
         if !c_m2.is_finite() {
-            return Err(CamError::BadParameter { field: "c_m2", value: c_m2, limit: "must be finite" });
+            return Err(CamError::BadParameter {
+                field: "c_m2",
+                value: c_m2,
+                limit: "must be finite",
+            });
         }
         Ok(Self { c: c_m2, ..*self })
     }
@@ -219,11 +227,7 @@ impl Cam {
     pub fn follower(&self, theta_rad: f64) -> Result<Follower, CamError> {
         let fc = self.f_m2(theta_rad) + self.c;
         if !(fc > 0.0) {
-            return Err(CamError::NoRealProfile {
-                theta_rad,
-                f_plus_c: fc,
-                c_min: self.c - fc,
-            });
+            return Err(CamError::NoRealProfile { theta_rad, f_plus_c: fc, c_min: self.c - fc });
         }
         let s = fc.sqrt();
         let f1 = 2.0 / self.kc * self.spring.polynomial(theta_rad);
@@ -298,7 +302,11 @@ impl Cam {
             }
         }
         if !(worst > 0.0) {
-            return Err(CamError::NoRealProfile { theta_rad: at, f_plus_c: worst, c_min: self.c - worst });
+            return Err(CamError::NoRealProfile {
+                theta_rad: at,
+                f_plus_c: worst,
+                c_min: self.c - worst,
+            });
         }
         Ok(())
     }
@@ -591,7 +599,11 @@ pub fn smallest_cam_constant(
     check_count("n", n, 2)?;
     check_limits(limits)?;
     if !(0.0..1.0).contains(&margin) {
-        return Err(CamError::BadParameter { field: "margin", value: margin, limit: "must be in [0, 1)" });
+        return Err(CamError::BadParameter {
+            field: "margin",
+            value: margin,
+            limit: "must be in [0, 1)",
+        });
     }
     let min_f = (0..n)
         .map(|i| {
@@ -694,13 +706,19 @@ mod tests {
         let cam = table3();
         let full = cam.check(deg(-22.0), deg(20.0), 4001, CamLimits::default()).unwrap();
         let g = crate::GaitCycle::winter1991();
-        let (lo, hi) =
-            g.ankle_angle_rad().iter().fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        let (lo, hi) = g
+            .ankle_angle_rad()
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
         let gait = cam.check(lo, hi, 4001, CamLimits::default()).unwrap();
         println!("functional range: {full:#?}");
         println!("Winter 1991 range [{:.2}°, {:.2}°]: {gait:#?}", lo.to_degrees(), hi.to_degrees());
         // Paper Table 3: min cam curvature 16 mm (Eq 26), max pressure angle 26° (under 30°).
-        assert!((full.min_curvature_eq26_m - 0.016).abs() < 0.0005, "{}", full.min_curvature_eq26_m);
+        assert!(
+            (full.min_curvature_eq26_m - 0.016).abs() < 0.0005,
+            "{}",
+            full.min_curvature_eq26_m
+        );
         assert!(full.pressure_ok() && gait.pressure_ok());
         assert!((gait.max_pressure_angle_rad.to_degrees() - 26.0).abs() < 1.0);
         assert!(full.curvature_ok(CurvatureForm::Eq26));
@@ -723,7 +741,10 @@ mod tests {
                     / (2.0 * h);
                 let tc = -817e3 * cam.follower(th).unwrap().s_m * ds;
                 let tp = cam.spring().torque_nm(th);
-                assert!((tc - tp).abs() < 1e-5 * (1.0 + tp.abs()), "c = {c}, θ = {th}: {tc} vs {tp}");
+                assert!(
+                    (tc - tp).abs() < 1e-5 * (1.0 + tp.abs()),
+                    "c = {c}, θ = {th}: {tc} vs {tp}"
+                );
                 assert!((cam.torque_nm(th).unwrap() - tp).abs() < 1e-9 * (1.0 + tp.abs()));
             }
         }
@@ -735,10 +756,15 @@ mod tests {
         for i in -20..=20 {
             let th = deg(i as f64);
             let h = 1e-5;
-            let (a, b, m) =
-                (cam.follower(th - h).unwrap(), cam.follower(th + h).unwrap(), cam.follower(th).unwrap());
+            let (a, b, m) = (
+                cam.follower(th - h).unwrap(),
+                cam.follower(th + h).unwrap(),
+                cam.follower(th).unwrap(),
+            );
             assert!(((b.s_m - a.s_m) / (2.0 * h) - m.ds_m_per_rad).abs() < 1e-8);
-            assert!(((b.ds_m_per_rad - a.ds_m_per_rad) / (2.0 * h) - m.d2s_m_per_rad2).abs() < 1e-6);
+            assert!(
+                ((b.ds_m_per_rad - a.ds_m_per_rad) / (2.0 * h) - m.d2s_m_per_rad2).abs() < 1e-6
+            );
         }
     }
 
@@ -824,8 +850,12 @@ mod tests {
                     } >= (1.0 + margin) * 1.5 * 0.0095
             };
             assert!(ok(c), "c = {c}");
-            assert!(cam.with_c(c * (1.0 - 1e-3)).map(|x| x.check(lo, hi, 801, CamLimits::default()))
-                .map(|r| r.is_err() || !ok(c * (1.0 - 1e-3))).unwrap());
+            assert!(
+                cam.with_c(c * (1.0 - 1e-3))
+                    .map(|x| x.check(lo, hi, 801, CamLimits::default()))
+                    .map(|r| r.is_err() || !ok(c * (1.0 - 1e-3)))
+                    .unwrap()
+            );
             println!("margin {margin}, {form:?}: smallest c = {c:e} m²");
         }
     }

@@ -137,7 +137,9 @@ pub enum OptimizeError {
     #[error("weight w{index} = {value} must be finite and ≥ 0")]
     BadWeight { index: usize, value: f64 },
     /// Every weight is zero: every spring would be optimal.
-    #[error("weights are all zero; at least one of w1 (energy), w2 (power), w3 (torque) must be > 0")]
+    #[error(
+        "weights are all zero; at least one of w1 (energy), w2 (power), w3 (torque) must be > 0"
+    )]
     AllWeightsZero,
     /// An empty list of degrees for a sweep.
     #[error("degree sweep needs at least one degree")]
@@ -152,7 +154,9 @@ pub enum OptimizeError {
     #[error("parallel-spring LP was reported unbounded ({status}) after {iterations} iterations")]
     Unbounded { status: String, iterations: u32 },
     /// Clarabel stopped without a solution (iteration limit, numerical error, no progress).
-    #[error("parallel-spring LP failed since Clarabel stopped with status {status} after {iterations} iterations")]
+    #[error(
+        "parallel-spring LP failed since Clarabel stopped with status {status} after {iterations} iterations"
+    )]
     Failed { status: String, iterations: u32 },
 }
 
@@ -320,7 +324,9 @@ pub struct SpringMetrics {
 impl SpringMetrics {
     /// Eq 8's objective `w1 E⁺ + w2 P⁺ + w3 T_peak` for these metrics.
     pub fn objective(&self, w: [f64; 3]) -> f64 {
-        w[0] * self.positive_energy_j + w[1] * self.peak_positive_power_w + w[2] * self.peak_torque_nm
+        w[0] * self.positive_energy_j
+            + w[1] * self.peak_positive_power_w
+            + w[2] * self.peak_torque_nm
     }
 }
 
@@ -465,11 +471,11 @@ pub fn optimize(
     let mut b = Vec::new();
     let mut m = 0usize;
     let push_poly = |rows: &mut Vec<usize>,
-                         cols: &mut Vec<usize>,
-                         vals: &mut Vec<f64>,
-                         row: usize,
-                         i: usize,
-                         scale: f64| {
+                     cols: &mut Vec<usize>,
+                     vals: &mut Vec<f64>,
+                     row: usize,
+                     i: usize,
+                     scale: f64| {
         let u = stride.theta[i] / theta_s;
         let mut pw = 1.0;
         for j in 0..nk {
@@ -605,10 +611,8 @@ pub fn degree_sweep(
     if degrees.is_empty() {
         return Err(OptimizeError::NoDegrees);
     }
-    let opts = degrees
-        .iter()
-        .map(|&n| optimize(stride, n, weights))
-        .collect::<Result<Vec<_>, _>>()?;
+    let opts =
+        degrees.iter().map(|&n| optimize(stride, n, weights)).collect::<Result<Vec<_>, _>>()?;
     let comp = |o: &SpringOptimum| {
         [o.metrics.positive_energy_j, o.metrics.peak_positive_power_w, o.metrics.peak_torque_nm]
     };
@@ -854,7 +858,11 @@ mod tests {
         let s = Stride::from_gait(&g);
         let net = g.ankle_work_j().net;
         let o = optimize(&s, 3, [1.0, 0.0, 0.0]).unwrap();
-        assert!(o.metrics.positive_energy_j >= net * (1.0 - 1e-3), "{} vs {net}", o.metrics.positive_energy_j);
+        assert!(
+            o.metrics.positive_energy_j >= net * (1.0 - 1e-3),
+            "{} vs {net}",
+            o.metrics.positive_energy_j
+        );
     }
 
     #[test]
