@@ -36,5 +36,8 @@ pub mod interp;
 pub mod maccepa;
 
 // --- parallel spring, cam, bench analysis (issue 4) ---
+pub mod bench_analysis;
+pub mod cam;
+pub mod spring;
 
 pub use gait::{GaitCycle, GaitError, GaitSample, Work};
