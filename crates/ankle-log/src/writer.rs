@@ -1,0 +1,420 @@
+//! The flight recorder: records go from the loop through a [`crate::queue`] ring to a writer
+//! thread that writes MCAP.
+//!
+//! * One MCAP channel per record kind, each with a `ros2msg` schema and CDR messages
+//!   ([`crate::schema`]).
+//! * Chunks are bounded in size ([`RecorderConfig::chunk_bytes`], uncompressed) **and** in time:
+//!   the writer finishes the open chunk and flushes the file at least every
+//!   [`RecorderConfig::flush_interval`]. A SIGKILL then loses at most the open chunk plus what
+//!   waits in the ring: `flush_interval + poll_interval` of data (≤ 60 ms with the defaults).
+//! * A metadata record `session` holds the caller's key/values (config, software version,
+//!   session details), written at the start of every file.
+//! * Rotation: a new file when the current one exceeds `rotate_bytes` or `rotate_after`.
+//! * The loop is never blocked: [`RecorderHandle::record`] is a wait-free push. A full ring, or a
+//!   writer that cannot write (disk full, file removed), drops records and counts them in
+//!   [`RecorderStats`], which the loop reads with relaxed atomic loads. After a write error the
+//!   writer abandons the file, keeps draining the ring (counting drops) and retries a new file
+//!   every `retry_interval`.
+//! * [`RecorderThread::stop`] drains the ring and finishes the file (summary, indexes, footer).
+
+use crate::queue::{self, Consumer, Producer};
+use crate::schema::{CdrLayout, FieldSpec, SchemaError, ros2msg};
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Compression, WriteOptions, Writer};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// A record kind: one MCAP channel.
+#[derive(Debug, Clone)]
+pub struct ChannelSpec {
+    /// MCAP topic, e.g. `/sensor`.
+    pub topic: String,
+    /// Schema name, e.g. `ankle_msgs/msg/SensorFrame`.
+    pub schema_name: String,
+    /// The fields with their byte offsets in the record.
+    pub fields: Vec<FieldSpec>,
+    /// Record size in bytes.
+    pub record_size: usize,
+}
+
+/// What the loop hands to the recorder: a fixed-size, `Copy` value that knows its channel.
+pub trait Record: Copy + Send + 'static {
+    /// Index into the recorder's channel list.
+    fn channel(&self) -> usize;
+    /// Log time, ns (the loop's monotonic clock).
+    fn log_time_ns(&self) -> u64;
+    /// The record's bytes (laid out as its [`ChannelSpec::fields`] say).
+    fn bytes(&self) -> &[u8];
+}
+
+/// MCAP chunk compression.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Compress {
+    None,
+    Lz4,
+    #[default]
+    Zstd,
+}
+
+/// Recorder settings.
+#[derive(Debug, Clone)]
+pub struct RecorderConfig {
+    /// Folder for the files (created if missing).
+    pub dir: PathBuf,
+    /// File name prefix; files are `<prefix>-<n>.mcap` with n = 0, 1, … per rotation.
+    pub prefix: String,
+    /// Ring capacity in records (default 8192: 2.7 s of three 1 kHz channels).
+    pub queue_capacity: usize,
+    /// Target uncompressed chunk size, bytes (default 256 KiB).
+    pub chunk_bytes: u64,
+    /// Longest time between chunk flushes (default 50 ms).
+    pub flush_interval: Duration,
+    /// How often the writer wakes to drain the ring (default 5 ms).
+    pub poll_interval: Duration,
+    /// Rotate when a file reaches this many bytes (default none).
+    pub rotate_bytes: Option<u64>,
+    /// Rotate after this long (default none).
+    pub rotate_after: Option<Duration>,
+    /// After a write error, try a new file this often (default 1 s).
+    pub retry_interval: Duration,
+    /// Chunk compression (default zstd, single-threaded).
+    pub compression: Compress,
+}
+
+impl RecorderConfig {
+    /// Defaults for `dir` and `prefix`.
+    pub fn new(dir: impl Into<PathBuf>, prefix: impl Into<String>) -> Self {
+        Self {
+            dir: dir.into(),
+            prefix: prefix.into(),
+            queue_capacity: 8192,
+            chunk_bytes: 256 * 1024,
+            flush_interval: Duration::from_millis(50),
+            poll_interval: Duration::from_millis(5),
+            rotate_bytes: None,
+            rotate_after: None,
+            retry_interval: Duration::from_secs(1),
+            compression: Compress::Zstd,
+        }
+    }
+}
+
+/// Counters shared by the loop and the writer (relaxed atomics: read them anywhere).
+#[derive(Debug, Default)]
+pub struct RecorderStats {
+    /// Records accepted into the ring.
+    pub queued: AtomicU64,
+    /// Records written to a file.
+    pub written: AtomicU64,
+    /// Records dropped because the ring was full (the writer fell behind).
+    pub dropped_full: AtomicU64,
+    /// Records dropped because the file could not be written (e.g. disk full).
+    pub dropped_io: AtomicU64,
+    /// Write errors seen.
+    pub io_errors: AtomicU64,
+    /// Files opened.
+    pub files: AtomicU64,
+    /// True while the writer has a healthy file.
+    pub healthy: AtomicBool,
+}
+
+impl RecorderStats {
+    /// Total records dropped.
+    pub fn dropped(&self) -> u64 {
+        self.dropped_full.load(Ordering::Relaxed) + self.dropped_io.load(Ordering::Relaxed)
+    }
+}
+
+/// Why the recorder could not start or stop cleanly.
+#[derive(Debug, thiserror::Error)]
+pub enum RecorderError {
+    #[error("recorder cannot create folder {path}: {source}")]
+    Dir { path: String, source: std::io::Error },
+    #[error("recorder cannot open {path}: {message}")]
+    Open { path: String, message: String },
+    #[error("recorder channel `{topic}`: {source}")]
+    Schema { topic: String, source: SchemaError },
+    #[error("recorder writer thread failed: {0}")]
+    Thread(String),
+    #[error("recorder could not finish {path}: {message}")]
+    Finish { path: String, message: String },
+}
+
+/// The loop's end: wait-free, allocation-free.
+#[derive(Debug)]
+pub struct RecorderHandle<R: Record> {
+    tx: Producer<R>,
+    stats: Arc<RecorderStats>,
+}
+
+impl<R: Record> RecorderHandle<R> {
+    /// Queues `r`; false (and counted) when the ring is full.
+    #[inline]
+    pub fn record(&mut self, r: R) -> bool {
+        match self.tx.push(r) {
+            Ok(()) => {
+                self.stats.queued.fetch_add(1, Ordering::Relaxed);
+                true
+            }
+            Err(_) => {
+                self.stats.dropped_full.fetch_add(1, Ordering::Relaxed);
+                false
+            }
+        }
+    }
+    /// The shared counters.
+    pub fn stats(&self) -> &Arc<RecorderStats> {
+        &self.stats
+    }
+}
+
+/// The writer thread.
+#[derive(Debug)]
+pub struct RecorderThread {
+    stop: Arc<AtomicBool>,
+    join: Option<JoinHandle<Result<Vec<PathBuf>, RecorderError>>>,
+    stats: Arc<RecorderStats>,
+}
+
+impl RecorderThread {
+    /// Drains the ring, finishes the file and returns every file written.
+    pub fn stop(mut self) -> Result<Vec<PathBuf>, RecorderError> {
+        self.stop.store(true, Ordering::Release);
+        match self.join.take().map(JoinHandle::join) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(RecorderError::Thread("writer thread panicked".into())),
+            None => Ok(Vec::new()),
+        }
+    }
+    /// The shared counters.
+    pub fn stats(&self) -> &Arc<RecorderStats> {
+        &self.stats
+    }
+}
+
+impl Drop for RecorderThread {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Release);
+        if let Some(j) = self.join.take() {
+            let _ = j.join();
+        }
+    }
+}
+
+struct Open {
+    w: Writer<BufWriter<File>>,
+    path: PathBuf,
+    ids: Vec<u16>,
+    opened: Instant,
+    bytes: u64,
+}
+
+struct WriterState {
+    cfg: RecorderConfig,
+    channels: Vec<ChannelSpec>,
+    layouts: Vec<CdrLayout>,
+    metadata: BTreeMap<String, String>,
+    stats: Arc<RecorderStats>,
+    files: Vec<PathBuf>,
+    next_index: u64,
+    seq: Vec<u32>,
+}
+
+impl WriterState {
+    fn open(&mut self) -> Result<Open, RecorderError> {
+        let path = self.cfg.dir.join(format!("{}-{}.mcap", self.cfg.prefix, self.next_index));
+        self.next_index += 1;
+        let err = |e: &dyn std::fmt::Display| RecorderError::Open {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        };
+        let file = File::create(&path).map_err(|e| err(&e))?;
+        let compression = match self.cfg.compression {
+            Compress::None => None,
+            Compress::Lz4 => Some(Compression::Lz4),
+            Compress::Zstd => Some(Compression::Zstd),
+        };
+        let mut w = WriteOptions::new()
+            .compression(compression)
+            .chunk_size(Some(self.cfg.chunk_bytes))
+            .compression_threads(0)
+            .profile("")
+            .library(concat!("ankle-log ", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::with_capacity(256 * 1024, file))
+            .map_err(|e| err(&e))?;
+        let mut ids = Vec::with_capacity(self.channels.len());
+        for c in &self.channels {
+            let sid = w
+                .add_schema(&c.schema_name, "ros2msg", ros2msg(&c.fields).as_bytes())
+                .map_err(|e| err(&e))?;
+            let mut md = BTreeMap::new();
+            md.insert("record_size".to_string(), c.record_size.to_string());
+            ids.push(w.add_channel(sid, &c.topic, "cdr", &md).map_err(|e| err(&e))?);
+        }
+        let mut md = self.metadata.clone();
+        md.insert("file_index".into(), (self.next_index - 1).to_string());
+        w.write_metadata(&Metadata { name: "session".into(), metadata: md })
+            .map_err(|e| err(&e))?;
+        w.flush().map_err(|e| err(&e))?;
+        self.stats.files.fetch_add(1, Ordering::Relaxed);
+        self.stats.healthy.store(true, Ordering::Relaxed);
+        self.files.push(path.clone());
+        Ok(Open { w, path, ids, opened: Instant::now(), bytes: 0 })
+    }
+
+    fn finish(&mut self, mut f: Open) -> Result<(), RecorderError> {
+        f.w.finish().map_err(|e| RecorderError::Finish {
+            path: f.path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Ok(())
+    }
+}
+
+/// Starts the writer thread. `metadata` goes into every file's `session` metadata record.
+pub fn spawn<R: Record>(
+    cfg: RecorderConfig,
+    channels: Vec<ChannelSpec>,
+    metadata: BTreeMap<String, String>,
+) -> Result<(RecorderHandle<R>, RecorderThread), RecorderError> {
+    std::fs::create_dir_all(&cfg.dir)
+        .map_err(|source| RecorderError::Dir { path: cfg.dir.display().to_string(), source })?;
+    let layouts = channels
+        .iter()
+        .map(|c| {
+            CdrLayout::new(&c.schema_name, &c.fields, c.record_size)
+                .map_err(|source| RecorderError::Schema { topic: c.topic.clone(), source })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let (tx, rx) = queue::channel::<R>(cfg.queue_capacity);
+    let stats = Arc::new(RecorderStats::default());
+    let mut st = WriterState {
+        seq: vec![0; channels.len()],
+        cfg,
+        channels,
+        layouts,
+        metadata,
+        stats: stats.clone(),
+        files: Vec::new(),
+        next_index: 0,
+    };
+    // Open the first file here so that a bad folder is an error at start, not a silent drop.
+    let first = st.open()?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let stop2 = stop.clone();
+    let join = std::thread::Builder::new()
+        .name("ankle-recorder".into())
+        .spawn(move || run(st, first, rx, stop2))
+        .map_err(|e| RecorderError::Thread(e.to_string()))?;
+    Ok((
+        RecorderHandle { tx, stats: stats.clone() },
+        RecorderThread { stop, join: Some(join), stats },
+    ))
+}
+
+fn run<R: Record>(
+    mut st: WriterState,
+    first: Open,
+    mut rx: Consumer<R>,
+    stop: Arc<AtomicBool>,
+) -> Result<Vec<PathBuf>, RecorderError> {
+    let mut cur = Some(first);
+    let mut buf = Vec::with_capacity(8192);
+    let mut last_flush = Instant::now();
+    let mut last_fail: Option<Instant> = None;
+    loop {
+        let stopping = stop.load(Ordering::Acquire);
+        // Retry a file after a failure.
+        if cur.is_none() && last_fail.is_none_or(|t| t.elapsed() >= st.cfg.retry_interval) {
+            match st.open() {
+                Ok(f) => {
+                    cur = Some(f);
+                    last_fail = None;
+                }
+                Err(_) => {
+                    st.stats.io_errors.fetch_add(1, Ordering::Relaxed);
+                    last_fail = Some(Instant::now());
+                }
+            }
+        }
+        while let Some(r) = rx.pop() {
+            let Some(f) = cur.as_mut() else {
+                st.stats.dropped_io.fetch_add(1, Ordering::Relaxed);
+                continue;
+            };
+            let ch = r.channel();
+            if ch >= f.ids.len() {
+                st.stats.dropped_io.fetch_add(1, Ordering::Relaxed);
+                continue;
+            }
+            buf.clear();
+            st.layouts[ch].encode(r.bytes(), &mut buf);
+            let t = r.log_time_ns();
+            let header = MessageHeader {
+                channel_id: f.ids[ch],
+                sequence: st.seq[ch],
+                log_time: t,
+                publish_time: t,
+            };
+            st.seq[ch] = st.seq[ch].wrapping_add(1);
+            match f.w.write_to_known_channel(&header, &buf) {
+                Ok(()) => {
+                    f.bytes += buf.len() as u64 + 31;
+                    st.stats.written.fetch_add(1, Ordering::Relaxed);
+                }
+                Err(_) => {
+                    fail(&st.stats, &mut cur, &mut last_fail);
+                }
+            }
+        }
+        if let Some(f) = cur.as_mut()
+            && (last_flush.elapsed() >= st.cfg.flush_interval || stopping)
+        {
+            last_flush = Instant::now();
+            if f.w.flush().is_err() {
+                fail(&st.stats, &mut cur, &mut last_fail);
+            }
+        }
+        let rotate = cur.as_ref().is_some_and(|f| {
+            st.cfg.rotate_bytes.is_some_and(|b| f.bytes >= b)
+                || st.cfg.rotate_after.is_some_and(|d| f.opened.elapsed() >= d)
+        });
+        if rotate && let Some(f) = cur.take() {
+            if st.finish(f).is_err() {
+                st.stats.io_errors.fetch_add(1, Ordering::Relaxed);
+            }
+            match st.open() {
+                Ok(f) => cur = Some(f),
+                Err(_) => fail(&st.stats, &mut cur, &mut last_fail),
+            }
+        }
+        if stopping && rx.is_empty() {
+            break;
+        }
+        std::thread::sleep(st.cfg.poll_interval);
+    }
+    if let Some(f) = cur.take() {
+        st.finish(f)?;
+    }
+    Ok(st.files)
+}
+
+fn fail(stats: &RecorderStats, cur: &mut Option<Open>, last_fail: &mut Option<Instant>) {
+    stats.io_errors.fetch_add(1, Ordering::Relaxed);
+    stats.healthy.store(false, Ordering::Relaxed);
+    // Abandon the file: what was flushed stays readable (and recoverable). Dropping the mcap
+    // writer tries once more to finish it and ignores the error; it never panics.
+    drop(cur.take());
+    *last_fail = Some(Instant::now());
+}
+
+/// Convenience for tests and tools: the path a config's `n`-th file gets.
+pub fn file_path(cfg: &RecorderConfig, n: u64) -> PathBuf {
+    Path::new(&cfg.dir).join(format!("{}-{}.mcap", cfg.prefix, n))
+}
