@@ -202,11 +202,7 @@ pub fn read_bytes(data: &[u8], name: &str) -> Result<Log, ReadError> {
                     c.malformed += 1;
                 }
             }
-            McapRecord::Metadata(m) => {
-                if !in_summary {
-                    log.metadata.push((m.name, m.metadata));
-                }
-            }
+            McapRecord::Metadata(m) if !in_summary => log.metadata.push((m.name, m.metadata)),
             McapRecord::Chunk { .. } => {}
             McapRecord::DataEnd(_) => in_summary = true,
             _ => {}
