@@ -43,14 +43,12 @@ pub struct ChannelSpec {
     pub record_size: usize,
 }
 
-/// What the loop hands to the recorder: a fixed-size, `Copy` value that knows its channel.
+/// What the loop hands to the recorder: a fixed-size `Copy` value holding one or more messages
+/// (e.g. one control cycle's sensor, command and status frames).
 pub trait Record: Copy + Send + 'static {
-    /// Index into the recorder's channel list.
-    fn channel(&self) -> usize;
-    /// Log time, ns (the loop's monotonic clock).
-    fn log_time_ns(&self) -> u64;
-    /// The record's bytes (laid out as its [`ChannelSpec::fields`] say).
-    fn bytes(&self) -> &[u8];
+    /// Calls `emit(channel, log_time_ns, bytes)` for each message, where `channel` indexes the
+    /// recorder's channel list and `bytes` are laid out as that channel's fields say.
+    fn messages(&self, emit: &mut dyn FnMut(usize, u64, &[u8]));
 }
 
 /// MCAP chunk compression.
@@ -110,11 +108,11 @@ impl RecorderConfig {
 pub struct RecorderStats {
     /// Records accepted into the ring.
     pub queued: AtomicU64,
-    /// Records written to a file.
+    /// Messages written to a file (a record may hold several).
     pub written: AtomicU64,
     /// Records dropped because the ring was full (the writer fell behind).
     pub dropped_full: AtomicU64,
-    /// Records dropped because the file could not be written (e.g. disk full).
+    /// Messages dropped because the file could not be written (e.g. disk full).
     pub dropped_io: AtomicU64,
     /// Write errors seen.
     pub io_errors: AtomicU64,
@@ -344,34 +342,32 @@ fn run<R: Record>(
             }
         }
         while let Some(r) = rx.pop() {
-            let Some(f) = cur.as_mut() else {
-                st.stats.dropped_io.fetch_add(1, Ordering::Relaxed);
-                continue;
-            };
-            let ch = r.channel();
-            if ch >= f.ids.len() {
-                st.stats.dropped_io.fetch_add(1, Ordering::Relaxed);
-                continue;
-            }
-            buf.clear();
-            st.layouts[ch].encode(r.bytes(), &mut buf);
-            let t = r.log_time_ns();
-            let header = MessageHeader {
-                channel_id: f.ids[ch],
-                sequence: st.seq[ch],
-                log_time: t,
-                publish_time: t,
-            };
-            st.seq[ch] = st.seq[ch].wrapping_add(1);
-            match f.w.write_to_known_channel(&header, &buf) {
-                Ok(()) => {
-                    f.bytes += buf.len() as u64 + 31;
-                    st.stats.written.fetch_add(1, Ordering::Relaxed);
+            r.messages(&mut |ch, t, bytes| {
+                let Some(f) = cur.as_mut() else {
+                    st.stats.dropped_io.fetch_add(1, Ordering::Relaxed);
+                    return;
+                };
+                if ch >= f.ids.len() || bytes.len() < st.layouts[ch].record_size {
+                    st.stats.dropped_io.fetch_add(1, Ordering::Relaxed);
+                    return;
                 }
-                Err(_) => {
-                    fail(&st.stats, &mut cur, &mut last_fail);
+                buf.clear();
+                st.layouts[ch].encode(bytes, &mut buf);
+                let header = MessageHeader {
+                    channel_id: f.ids[ch],
+                    sequence: st.seq[ch],
+                    log_time: t,
+                    publish_time: t,
+                };
+                st.seq[ch] = st.seq[ch].wrapping_add(1);
+                match f.w.write_to_known_channel(&header, &buf) {
+                    Ok(()) => {
+                        f.bytes += buf.len() as u64 + 31;
+                        st.stats.written.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Err(_) => fail(&st.stats, &mut cur, &mut last_fail),
                 }
-            }
+            });
         }
         if let Some(f) = cur.as_mut()
             && (last_flush.elapsed() >= st.cfg.flush_interval || stopping)

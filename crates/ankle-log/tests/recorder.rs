@@ -23,20 +23,15 @@ struct Rec {
 }
 
 impl Record for Rec {
-    fn channel(&self) -> usize {
-        self.ch
-    }
-    fn log_time_ns(&self) -> u64 {
-        self.f.t_ns
-    }
-    fn bytes(&self) -> &[u8] {
+    fn messages(&self, emit: &mut dyn FnMut(usize, u64, &[u8])) {
         // SAFETY: Frame is repr(C) plain data without padding (8+8+48+4+4 = 72 bytes).
-        unsafe {
+        let bytes = unsafe {
             std::slice::from_raw_parts(
                 (&self.f as *const Frame).cast::<u8>(),
                 std::mem::size_of::<Frame>(),
             )
-        }
+        };
+        emit(self.ch, self.f.t_ns, bytes);
     }
 }
 
