@@ -7,6 +7,7 @@
 use pyo3::prelude::*;
 
 mod errors;
+mod log;
 mod gait;
 mod util;
 
@@ -19,6 +20,7 @@ mod util;
 #[pymodule]
 fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    log::register(m)?;
     errors::register(m)?;
     gait::register(m)?;
 

@@ -13,6 +13,7 @@ message unchanged.
 from __future__ import annotations
 
 from . import _pyankle
+from .log import IncompleteLogWarning, Log, log_summary, read_log, recover_log
 from ._pyankle import (
     CamDesignError,
     GaitCycle,
@@ -31,6 +32,11 @@ from ._pyankle import (
 # --- knee (issue 5) ---
 
 __all__ = [
+    "IncompleteLogWarning",
+    "Log",
+    "log_summary",
+    "read_log",
+    "recover_log",
     "CamDesignError",
     "GaitCycle",
     "GaitDataError",

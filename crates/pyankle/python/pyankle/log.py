@@ -1,0 +1,55 @@
+"""Flight-recorder logs (MCAP files written by ``ankled``) as numpy columns.
+
+The decoding is done in Rust (``ankle-log``) from the schema stored in the file, so this works for
+any file the recorder wrote, whatever its protocol version.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass, field
+from typing import Dict, Optional, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _pyankle
+
+
+class IncompleteLogWarning(UserWarning):
+    """The file ends before its summary (its writer was killed); read up to the last whole chunk."""
+
+
+@dataclass(frozen=True)
+class Log:
+    """A recorder file: ``channels[topic][field]`` are numpy arrays (``log_time_s`` first)."""
+
+    channels: Dict[str, Dict[str, npt.NDArray[np.generic]]]
+    metadata: Dict[str, Dict[str, str]] = field(default_factory=dict)
+    complete: bool = True
+    stopped_because: Optional[str] = None
+
+    def __getitem__(self, topic: str) -> Dict[str, npt.NDArray[np.generic]]:
+        return self.channels[topic]
+
+    def __contains__(self, topic: object) -> bool:
+        return topic in self.channels
+
+
+def read_log(path: Union[str, "os.PathLike[str]"]) -> Log:
+    """Reads a recorder file; warns with :class:`IncompleteLogWarning` for a killed file."""
+    channels, metadata, complete, why = _pyankle._read_log(os.fspath(path))
+    if not complete:
+        warnings.warn(
+            f"{os.fspath(path)} is incomplete: {why or 'no summary section'}",
+            IncompleteLogWarning,
+            stacklevel=2,
+        )
+    return Log(channels=channels, metadata=metadata, complete=complete, stopped_because=why)
+
+
+recover_log = _pyankle.recover_log
+log_summary = _pyankle.log_summary
+
+__all__ = ["IncompleteLogWarning", "Log", "log_summary", "read_log", "recover_log"]
