@@ -368,26 +368,15 @@ fn run<R: Record>(
                     Err(_) => fail(&st.stats, &mut cur, &mut last_fail),
                 }
             });
+            rotate_if_due(&mut st, &mut cur, &mut last_fail);
         }
+        rotate_if_due(&mut st, &mut cur, &mut last_fail);
         if let Some(f) = cur.as_mut()
             && (last_flush.elapsed() >= st.cfg.flush_interval || stopping)
         {
             last_flush = Instant::now();
             if f.w.flush().is_err() {
                 fail(&st.stats, &mut cur, &mut last_fail);
-            }
-        }
-        let rotate = cur.as_ref().is_some_and(|f| {
-            st.cfg.rotate_bytes.is_some_and(|b| f.bytes >= b)
-                || st.cfg.rotate_after.is_some_and(|d| f.opened.elapsed() >= d)
-        });
-        if rotate && let Some(f) = cur.take() {
-            if st.finish(f).is_err() {
-                st.stats.io_errors.fetch_add(1, Ordering::Relaxed);
-            }
-            match st.open() {
-                Ok(f) => cur = Some(f),
-                Err(_) => fail(&st.stats, &mut cur, &mut last_fail),
             }
         }
         if stopping && rx.is_empty() {
@@ -399,6 +388,23 @@ fn run<R: Record>(
         st.finish(f)?;
     }
     Ok(st.files)
+}
+
+/// Finishes the current file and opens the next when it is over its size or age.
+fn rotate_if_due(st: &mut WriterState, cur: &mut Option<Open>, last_fail: &mut Option<Instant>) {
+    let due = cur.as_ref().is_some_and(|f| {
+        st.cfg.rotate_bytes.is_some_and(|b| f.bytes >= b)
+            || st.cfg.rotate_after.is_some_and(|d| f.opened.elapsed() >= d)
+    });
+    if due && let Some(f) = cur.take() {
+        if st.finish(f).is_err() {
+            st.stats.io_errors.fetch_add(1, Ordering::Relaxed);
+        }
+        match st.open() {
+            Ok(f) => *cur = Some(f),
+            Err(_) => fail(&st.stats, cur, last_fail),
+        }
+    }
 }
 
 fn fail(stats: &RecorderStats, cur: &mut Option<Open>, last_fail: &mut Option<Instant>) {

@@ -7,8 +7,8 @@
 use pyo3::prelude::*;
 
 mod errors;
-mod log;
 mod gait;
+mod log;
 mod util;
 
 // --- MACCEPA and motor bindings (issue 3): `mod maccepa;` ---

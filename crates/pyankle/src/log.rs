@@ -27,7 +27,9 @@ enum Column {
 
 macro_rules! decode {
     ($raw:expr, $t:ty, $n:expr) => {
-        $raw.chunks_exact($n).map(|c| <$t>::from_le_bytes(c.try_into().unwrap_or([0; $n]))).collect()
+        $raw.chunks_exact($n)
+            .map(|c| <$t>::from_le_bytes(c.try_into().unwrap_or([0; $n])))
+            .collect()
     };
 }
 
@@ -117,8 +119,10 @@ fn recover_log(py: Python<'_>, path: PathBuf, out: PathBuf) -> PyResult<usize> {
 /// A text summary of a recorder file (duration, messages per channel, drops, faults, overruns).
 #[pyfunction]
 fn log_summary(py: Python<'_>, path: PathBuf) -> PyResult<String> {
-    py.detach(|| ankle_log::read(&path).map(|l| ankle_log::summary(&l, &path.display().to_string())))
-        .map_err(err)
+    py.detach(|| {
+        ankle_log::read(&path).map(|l| ankle_log::summary(&l, &path.display().to_string()))
+    })
+    .map_err(err)
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
