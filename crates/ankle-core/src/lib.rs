@@ -40,5 +40,8 @@ pub mod maccepa;
 pub mod motor;
 
 // --- parallel spring, cam, bench analysis (issue 4) ---
+pub mod bench_analysis;
+pub mod cam;
+pub mod spring;
 
 pub use gait::{GaitCycle, GaitError, GaitSample, Work};
