@@ -122,6 +122,24 @@ pub struct MotorSample {
     pub mechanical_power_w: f64,
 }
 
+/// Which instantaneous limits one [`MotorSample`] respects (see [`Drive::limits_of`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SampleLimits {
+    /// `|I| ≤` peak current.
+    pub current: bool,
+    /// `|ω_m| ≤` maximum speed.
+    pub speed: bool,
+    /// `|V| ≤` supply voltage.
+    pub voltage: bool,
+}
+
+impl SampleLimits {
+    /// Whether all three hold.
+    pub fn ok(&self) -> bool {
+        self.current && self.speed && self.voltage
+    }
+}
+
 /// One limit checked over a trajectory: the demand, the limit, and whether it fits.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limit {
@@ -269,6 +287,18 @@ impl Drive {
             electrical_power_w: v * i,
             copper_loss_w: m.resistance_ohm * i * i,
             mechanical_power_w: tau * w,
+        }
+    }
+
+    /// The instantaneous limits one sample respects (the thermal, RMS limit needs a trajectory).
+    /// Allocation-free.
+    #[inline]
+    pub fn limits_of(&self, s: &MotorSample) -> SampleLimits {
+        let m = &self.motor;
+        SampleLimits {
+            current: s.current_a.abs() <= m.peak_current_a,
+            speed: s.speed_rad_s.abs() <= m.max_speed_rad_s,
+            voltage: s.voltage_v.abs() <= m.supply_voltage_v,
         }
     }
 

@@ -49,7 +49,8 @@ fn inverse_forward_peak_pretension_and_motor_sample_allocate_nothing() {
             acc += at.inverse(1e9).map_or(0.0, |a| a); // the error path too
             acc += m.torque(x, 0.007) + m.stiffness(x, 0.007) + m.energy(x, 0.007);
             acc += m.pretension_for(-100.0, -0.45 - 0.01 * x.abs()).unwrap();
-            acc += d.sample(x, -100.0 * x, 10.0).current_a;
+            let s = d.sample(x, -100.0 * x, 10.0);
+            acc += s.current_a + f64::from(u8::from(d.limits_of(&s).ok()));
         }
         std::hint::black_box(acc);
     });

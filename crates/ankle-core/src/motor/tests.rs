@@ -147,3 +147,16 @@ fn a_stationary_trajectory_costs_only_copper_losses() {
     assert!((t.electrical_energy_j - 0.611 * i * i * 1.0).abs() < 1e-9);
     assert!((t.copper_loss_j - t.electrical_energy_j).abs() < 1e-12);
 }
+
+#[test]
+fn per_sample_limits_flag_each_exceeded_limit() {
+    let d = toy();
+    // 10 A, 20 rad/s, 10.4 V: all within 20 A, 100 rad/s, 24 V.
+    let s = d.sample(2.0, 1.0, 0.0);
+    assert!(d.limits_of(&s).ok());
+    // 3 N·m: 30 A > 20 A and V = 30.4 V > 24 V, speed still fine.
+    let l = d.limits_of(&d.sample(2.0, 3.0, 0.0));
+    assert_eq!((l.current, l.speed, l.voltage), (false, true, false));
+    // 12 rad/s out: 120 rad/s > 100 rad/s.
+    assert!(!d.limits_of(&d.sample(12.0, 0.0, 0.0)).speed);
+}

@@ -96,3 +96,27 @@ pub fn run(a: SearchArgs) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::grid;
+
+    #[test]
+    fn grids_include_both_ends_and_convert_units() {
+        let k = grid("k", 50_000.0, 250_000.0, 10_000.0, 1.0).unwrap();
+        assert_eq!((k.len(), k[0], k[20]), (21, 50_000.0, 250_000.0));
+        let p = grid("p_mm", 0.0, 20.0, 1.0, 1e-3).unwrap();
+        assert_eq!(p.len(), 21);
+        assert!((p[7] - 0.007).abs() < 1e-15 && (p[20] - 0.02).abs() < 1e-15);
+        // 0.1 mm steps land on 20 mm despite rounding in 0.1.
+        assert_eq!(grid("p_mm", 0.0, 20.0, 0.1, 1e-3).unwrap().len(), 201);
+    }
+
+    #[test]
+    fn bad_grids_name_the_option() {
+        let e = grid("p_mm", 0.0, 20.0, 0.0, 1e-3).unwrap_err().to_string();
+        assert!(e.contains("p_mm step = 0 is out of range"), "{e}");
+        assert!(grid("k", 2.0, 1.0, 1.0, 1.0).unwrap_err().to_string().contains("min <= max"));
+        assert!(grid("k", 0.0, 1e9, 1.0, 1.0).unwrap_err().to_string().contains("at most"));
+    }
+}
