@@ -33,7 +33,8 @@
 //! not tuned to: with these data the peak actuator power sits at 44–46 % of the stride, where
 //! Winter's ankle torque rises sharply to its peak (−1.51 → −1.69 N·m/kg in 2 %) while the ankle
 //! is still near maximum dorsiflexion (θ̇ ≈ 0), so the lever must compress the spring quickly:
-//! `T·α̇ ≈ 130 N·m × 1.4 rad/s ≈ 180 W`, with any spring in the grid. How sharp that rise is
+//! at 45 %, `τ ≈ −129 N·m` and `φ̇ ≈ α̇ ≈ −1.4 rad/s`, so `T·φ̇ ≈ 180 W`; stiffer springs lower
+//! it only slowly (154 W at 200 kN/m, the best of the grid). How sharp that rise is
 //! depends on the data version (the paper used Winter's 2005 book data, which we do not have in
 //! that form) and on the differentiation (here a periodic cubic spline differentiated
 //! analytically; the paper does not say). The lever lengths A, B are inferred (Table 1 is
