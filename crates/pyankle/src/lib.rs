@@ -13,6 +13,7 @@ mod util;
 // --- MACCEPA and motor bindings (issue 3): `mod maccepa;` ---
 
 // --- parallel spring and cam bindings (issue 4): `mod spring;` ---
+mod spring;
 
 // --- knee bindings (issue 5): `mod knee;` ---
 
@@ -25,6 +26,7 @@ fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // issue 3: maccepa::register(m)?;
 
     // issue 4: spring::register(m)?;
+    spring::register(m)?;
 
     // issue 5: knee::register(m)?;
 

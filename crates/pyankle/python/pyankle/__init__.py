@@ -27,6 +27,21 @@ from ._pyankle import (
 # --- MACCEPA and motor (issue 3) ---
 
 # --- parallel spring and cam (issue 4) ---
+from ._pyankle import (
+    BenchAnalysis,
+    Cam,
+    SpringMetrics,
+    SpringOptimum,
+    bench_analysis,
+    cam_design_map,
+    degree_sweep,
+    optimize_parallel_spring,
+    parallel_spring_torque,
+    shim_correction,
+    smallest_cam_constant,
+    spring_metrics,
+    table2_rows,
+)
 
 # --- knee (issue 5) ---
 
@@ -41,6 +56,19 @@ __all__ = [
     "__version__",
     # --- issue 3 names ---
     # --- issue 4 names ---
+    "BenchAnalysis",
+    "Cam",
+    "SpringMetrics",
+    "SpringOptimum",
+    "bench_analysis",
+    "cam_design_map",
+    "degree_sweep",
+    "optimize_parallel_spring",
+    "parallel_spring_torque",
+    "shim_correction",
+    "smallest_cam_constant",
+    "spring_metrics",
+    "table2_rows",
     # --- issue 5 names ---
 ]
 

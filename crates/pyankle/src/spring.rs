@@ -1,0 +1,721 @@
+//! Parallel spring, cam and bench analysis (`ankle_core::{spring, cam, bench_analysis}`).
+
+use crate::errors::{CamDesignError, ParameterError, SolverError};
+use crate::util::readonly_vec;
+use ankle_core::bench_analysis::{self as bench, BenchError, Fixture};
+use ankle_core::cam::{self, CamError, CamLimits, CurvatureForm, ExportError};
+use ankle_core::spring::{self as core, MetricsError, OptimizeError, ParallelSpring, Stride};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
+use pyo3::exceptions::PyOSError;
+use pyo3::prelude::*;
+use std::path::PathBuf;
+
+// ---------------------------------------------------------------- error mapping
+
+fn metrics_err(e: MetricsError) -> PyErr {
+    ParameterError::new_err(e.to_string())
+}
+
+fn opt_err(e: OptimizeError) -> PyErr {
+    match e {
+        OptimizeError::Setup { .. }
+        | OptimizeError::Infeasible { .. }
+        | OptimizeError::Unbounded { .. }
+        | OptimizeError::Failed { .. } => SolverError::new_err(e.to_string()),
+        _ => ParameterError::new_err(e.to_string()),
+    }
+}
+
+fn cam_err(e: CamError) -> PyErr {
+    match e {
+        CamError::NoRealProfile { .. } | CamError::NoConstant { .. } => {
+            CamDesignError::new_err(e.to_string())
+        }
+        _ => ParameterError::new_err(e.to_string()),
+    }
+}
+
+fn bench_err(e: BenchError) -> PyErr {
+    match e {
+        BenchError::Cam(c) => cam_err(c),
+        _ => ParameterError::new_err(e.to_string()),
+    }
+}
+
+fn export_err(e: ExportError) -> PyErr {
+    PyOSError::new_err(e.to_string())
+}
+
+// ---------------------------------------------------------------- conversions
+
+/// Any 1-D sequence or array as a contiguous float64 numpy array.
+fn f64_array<'py>(x: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArray1<'py, f64>> {
+    let np = x.py().import("numpy")?;
+    np.getattr("ascontiguousarray")?.call1((x, "float64"))?.extract().map_err(Into::into)
+}
+
+/// A float, or a 1-D array of floats, for functions that map θ elementwise.
+enum Theta<'py> {
+    Scalar(f64),
+    Array(PyReadonlyArray1<'py, f64>),
+}
+
+fn theta_arg<'py>(x: &Bound<'py, PyAny>) -> PyResult<Theta<'py>> {
+    if let Ok(v) = x.extract::<f64>() {
+        return Ok(Theta::Scalar(v));
+    }
+    Ok(Theta::Array(f64_array(x)?))
+}
+
+/// Applies `f` to θ (scalar → float, array → read-only array).
+fn map_theta<'py>(
+    py: Python<'py>,
+    x: &Bound<'py, PyAny>,
+    f: impl Fn(f64) -> Result<f64, CamError> + Sync,
+) -> PyResult<Py<PyAny>> {
+    match theta_arg(x)? {
+        Theta::Scalar(v) => Ok(f(v).map_err(cam_err)?.into_pyobject(py)?.into_any().unbind()),
+        Theta::Array(a) => {
+            let xs = a.as_slice()?;
+            let out = py.detach(|| xs.iter().map(|&t| f(t)).collect::<Result<Vec<f64>, _>>());
+            Ok(readonly_vec(py, out.map_err(cam_err)?).into_any().unbind())
+        }
+    }
+}
+
+fn readonly_points<'py>(py: Python<'py>, pts: &[[f64; 2]]) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let flat: Vec<f64> = pts.iter().flat_map(|p| [p[0], p[1]]).collect();
+    let a = PyArray1::from_vec(py, flat).reshape([pts.len(), 2])?;
+    a.readwrite().make_nonwriteable();
+    Ok(a)
+}
+
+fn weights_arg(w: (f64, f64, f64)) -> [f64; 3] {
+    [w.0, w.1, w.2]
+}
+
+// ---------------------------------------------------------------- metrics and optimiser
+
+/// The actuator's burden with a parallel spring (Eqs 2, 7, 10, 13–15). Units follow the torque
+/// passed in: N·m → W and J; N·m/kg → W/kg and J/kg.
+#[pyclass(name = "SpringMetrics", module = "pyankle", frozen)]
+#[derive(Debug)]
+pub struct SpringMetrics {
+    inner: core::SpringMetrics,
+}
+
+#[pymethods]
+impl SpringMetrics {
+    /// Active torque T_a = T_d + Σ k_i θ^i per sample, N·m (Eq 2).
+    #[getter]
+    fn active_torque_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.active_torque_nm.clone())
+    }
+    /// Active power P_a = T_a θ̇ per sample, W (Eq 7).
+    #[getter]
+    fn active_power_w<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.active_power_w.clone())
+    }
+    /// E⁺ = Σ max(P_a, 0) Δt, J (Eq 14).
+    #[getter]
+    fn positive_energy(&self) -> f64 {
+        self.inner.positive_energy_j
+    }
+    /// E⁻ = Σ min(P_a, 0) Δt, J (Eq 15), ≤ 0.
+    #[getter]
+    fn negative_energy(&self) -> f64 {
+        self.inner.negative_energy_j
+    }
+    /// Peak positive power max(P_a⁺), W (Eq 13).
+    #[getter]
+    fn peak_positive_power(&self) -> f64 {
+        self.inner.peak_positive_power_w
+    }
+    /// Peak torque max|T_a|, N·m (Eq 10).
+    #[getter]
+    fn peak_torque(&self) -> f64 {
+        self.inner.peak_torque_nm
+    }
+    /// Eq 8's objective w1 E⁺ + w2 P⁺ + w3 T_peak.
+    fn objective(&self, weights: (f64, f64, f64)) -> f64 {
+        self.inner.objective(weights_arg(weights))
+    }
+    fn __repr__(&self) -> String {
+        let m = &self.inner;
+        format!(
+            "SpringMetrics(E+={:.6}, E-={:.6}, P+={:.6}, T={:.6})",
+            m.positive_energy_j, m.negative_energy_j, m.peak_positive_power_w, m.peak_torque_nm
+        )
+    }
+}
+
+/// The optimal parallel spring of Eq 8 (Clarabel LP) and its metrics. Units follow the torque
+/// passed in (N·m or N·m/kg).
+#[pyclass(name = "SpringOptimum", module = "pyankle", frozen)]
+#[derive(Debug)]
+pub struct SpringOptimum {
+    inner: core::SpringOptimum,
+}
+
+#[pymethods]
+impl SpringOptimum {
+    /// [k_0 … k_n], N·m/radⁱ (T_p = −Σ k_i θ^i).
+    #[getter]
+    fn coefficients<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.spring.coefficients().to_vec())
+    }
+    /// Polynomial degree n.
+    #[getter]
+    fn degree(&self) -> usize {
+        self.inner.spring.degree()
+    }
+    /// (w1, w2, w3).
+    #[getter]
+    fn weights(&self) -> (f64, f64, f64) {
+        let w = self.inner.weights;
+        (w[0], w[1], w[2])
+    }
+    /// E⁺, J (Eq 14).
+    #[getter]
+    fn positive_energy(&self) -> f64 {
+        self.inner.metrics.positive_energy_j
+    }
+    /// E⁻, J (Eq 15).
+    #[getter]
+    fn negative_energy(&self) -> f64 {
+        self.inner.metrics.negative_energy_j
+    }
+    /// Peak positive power, W (Eq 13).
+    #[getter]
+    fn peak_positive_power(&self) -> f64 {
+        self.inner.metrics.peak_positive_power_w
+    }
+    /// Peak |T_a|, N·m (Eq 10).
+    #[getter]
+    fn peak_torque(&self) -> f64 {
+        self.inner.metrics.peak_torque_nm
+    }
+    /// Eq 8 evaluated at the returned coefficients.
+    #[getter]
+    fn objective(&self) -> f64 {
+        self.inner.objective
+    }
+    /// Clarabel's epigraph objective (equal to `objective` to the solver tolerance).
+    #[getter]
+    fn solver_objective(&self) -> f64 {
+        self.inner.solver_objective
+    }
+    /// "solved" or "almost_solved".
+    #[getter]
+    fn status(&self) -> &'static str {
+        self.inner.status.as_str()
+    }
+    /// Interior-point iterations.
+    #[getter]
+    fn iterations(&self) -> u32 {
+        self.inner.iterations
+    }
+    /// Clarabel's solve time, s.
+    #[getter]
+    fn solve_time_s(&self) -> f64 {
+        self.inner.solve_time_s
+    }
+    /// Active torque per sample, N·m.
+    #[getter]
+    fn active_torque_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.metrics.active_torque_nm.clone())
+    }
+    /// Active power per sample, W.
+    #[getter]
+    fn active_power_w<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.metrics.active_power_w.clone())
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "SpringOptimum(degree={}, coefficients={:?}, objective={:.9}, status={})",
+            self.inner.spring.degree(),
+            self.inner.spring.coefficients(),
+            self.inner.objective,
+            self.inner.status
+        )
+    }
+}
+
+/// Metrics of the spring `coefficients` = [k_0 … k_n] (N·m/radⁱ) on a stride: θ (rad), θ̇ (rad/s),
+/// desired torque (N·m or N·m/kg), uniform sampling period `dt` (s).
+#[pyfunction]
+fn spring_metrics(
+    py: Python<'_>,
+    theta: &Bound<'_, PyAny>,
+    theta_dot: &Bound<'_, PyAny>,
+    torque: &Bound<'_, PyAny>,
+    dt: f64,
+    coefficients: &Bound<'_, PyAny>,
+) -> PyResult<SpringMetrics> {
+    let (a, b, c, k) =
+        (f64_array(theta)?, f64_array(theta_dot)?, f64_array(torque)?, f64_array(coefficients)?);
+    let (a, b, c, k) = (a.as_slice()?, b.as_slice()?, c.as_slice()?, k.as_slice()?);
+    py.detach(|| core::spring_metrics(a, b, c, dt, k))
+        .map(|inner| SpringMetrics { inner })
+        .map_err(metrics_err)
+}
+
+/// Solves Eq 8, min w1 E⁺ + w2 P⁺ + w3 T_peak over springs of degree `degree`, as a Clarabel LP.
+/// Raises SolverError if Clarabel reports infeasible, unbounded or fails; ParameterError for bad
+/// input. The GIL is released during the solve.
+#[pyfunction]
+#[pyo3(signature = (theta, theta_dot, torque, dt, degree, weights=(1.0, 1.0, 1.0)))]
+fn optimize_parallel_spring(
+    py: Python<'_>,
+    theta: &Bound<'_, PyAny>,
+    theta_dot: &Bound<'_, PyAny>,
+    torque: &Bound<'_, PyAny>,
+    dt: f64,
+    degree: usize,
+    weights: (f64, f64, f64),
+) -> PyResult<SpringOptimum> {
+    let (a, b, c) = (f64_array(theta)?, f64_array(theta_dot)?, f64_array(torque)?);
+    let (a, b, c) = (a.as_slice()?, b.as_slice()?, c.as_slice()?);
+    py.detach(|| core::optimize_parallel_spring(a, b, c, dt, degree, weights_arg(weights)))
+        .map(|inner| SpringOptimum { inner })
+        .map_err(opt_err)
+}
+
+/// Optimum for each degree (Figs 5–6): returns (optima, normalized) with `normalized` a
+/// (len(degrees), 3) array of [Ê⁺, P̂⁺, T̂] (Eq 16: each divided by its largest value over the sweep).
+#[pyfunction]
+#[pyo3(signature = (theta, theta_dot, torque, dt, degrees, weights=(1.0, 1.0, 1.0)))]
+fn degree_sweep<'py>(
+    py: Python<'py>,
+    theta: &Bound<'py, PyAny>,
+    theta_dot: &Bound<'py, PyAny>,
+    torque: &Bound<'py, PyAny>,
+    dt: f64,
+    degrees: Vec<usize>,
+    weights: (f64, f64, f64),
+) -> PyResult<(Vec<SpringOptimum>, Bound<'py, PyArray2<f64>>)> {
+    let (a, b, c) = (f64_array(theta)?, f64_array(theta_dot)?, f64_array(torque)?);
+    let (a, b, c) = (a.as_slice()?, b.as_slice()?, c.as_slice()?);
+    let pts = py
+        .detach(|| {
+            let s = Stride::new(a, b, c, dt)?;
+            core::degree_sweep(&s, &degrees, weights_arg(weights))
+        })
+        .map_err(opt_err)?;
+    let flat: Vec<f64> = pts.iter().flat_map(|p| p.normalized).collect();
+    let arr = PyArray1::from_vec(py, flat).reshape([pts.len(), 3])?;
+    arr.readwrite().make_nonwriteable();
+    Ok((pts.into_iter().map(|p| SpringOptimum { inner: p.optimum }).collect(), arr))
+}
+
+/// The five rows of Table 2 (no spring; PEA1 and PEA3 with w = [0 0 1] and [1 1 1]) for a stride,
+/// divided by `mass_kg` (1 for a per-kg stride): a list of dicts with `label`, `degree`,
+/// `weights`, `coefficients_per_kg`, `positive_energy_j_per_kg`, `peak_positive_power_w_per_kg`,
+/// `peak_torque_nm_per_kg`.
+#[pyfunction]
+#[pyo3(signature = (theta, theta_dot, torque, dt, mass_kg=1.0))]
+fn table2_rows<'py>(
+    py: Python<'py>,
+    theta: &Bound<'py, PyAny>,
+    theta_dot: &Bound<'py, PyAny>,
+    torque: &Bound<'py, PyAny>,
+    dt: f64,
+    mass_kg: f64,
+) -> PyResult<Vec<Bound<'py, pyo3::types::PyDict>>> {
+    let (a, b, c) = (f64_array(theta)?, f64_array(theta_dot)?, f64_array(torque)?);
+    let (a, b, c) = (a.as_slice()?, b.as_slice()?, c.as_slice()?);
+    let rows = py
+        .detach(|| {
+            let s = Stride::new(a, b, c, dt)?;
+            core::table2_rows(&s, mass_kg)
+        })
+        .map_err(opt_err)?;
+    rows.iter()
+        .map(|r| {
+            let d = pyo3::types::PyDict::new(py);
+            d.set_item("label", r.label)?;
+            d.set_item("degree", r.degree)?;
+            d.set_item("weights", r.weights.map(|w| (w[0], w[1], w[2])))?;
+            d.set_item("coefficients_per_kg", readonly_vec(py, r.coefficients_per_kg.clone()))?;
+            d.set_item("positive_energy_j_per_kg", r.positive_energy_j_per_kg)?;
+            d.set_item("peak_positive_power_w_per_kg", r.peak_positive_power_w_per_kg)?;
+            d.set_item("peak_torque_nm_per_kg", r.peak_torque_nm_per_kg)?;
+            Ok(d)
+        })
+        .collect()
+}
+
+/// Parallel-spring torque T_p(θ) = −Σ k_i θ^i, N·m (Eq 4), for a float or an array of θ (rad).
+#[pyfunction]
+fn parallel_spring_torque(
+    py: Python<'_>,
+    theta: &Bound<'_, PyAny>,
+    coefficients: &Bound<'_, PyAny>,
+) -> PyResult<Py<PyAny>> {
+    let k = f64_array(coefficients)?;
+    let s = ParallelSpring::new(k.as_slice()?).map_err(|e| ParameterError::new_err(e.to_string()))?;
+    map_theta(py, theta, |t| Ok(s.torque_nm(t)))
+}
+
+// ---------------------------------------------------------------- cam
+
+const FUNCTIONAL_MIN_DEG: f64 = -22.0;
+const FUNCTIONAL_MAX_DEG: f64 = 20.0;
+
+fn limits(max_pressure_angle_rad: f64, min_curvature_over_roller: f64) -> CamLimits {
+    CamLimits { max_pressure_angle_rad, min_curvature_over_roller }
+}
+
+/// A cam realising the spring `coefficients` (N·m/radⁱ) with a translating roller follower:
+/// follower spring rate (N/m), constant c (m²), prime radius R_p, roller radius R_f and
+/// eccentricity d (m). Profiles are in the cam frame (see the ankle-core `cam` docs).
+#[pyclass(name = "Cam", module = "pyankle", frozen)]
+#[derive(Debug)]
+pub struct Cam {
+    inner: cam::Cam,
+}
+
+#[pymethods]
+impl Cam {
+    #[new]
+    fn new(
+        coefficients: &Bound<'_, PyAny>,
+        follower_rate_n_per_m: f64,
+        c_m2: f64,
+        prime_radius_m: f64,
+        roller_radius_m: f64,
+        eccentricity_m: f64,
+    ) -> PyResult<Self> {
+        let k = f64_array(coefficients)?;
+        cam::Cam::new(
+            k.as_slice()?,
+            follower_rate_n_per_m,
+            c_m2,
+            prime_radius_m,
+            roller_radius_m,
+            eccentricity_m,
+        )
+        .map(|inner| Self { inner })
+        .map_err(cam_err)
+    }
+
+    /// Spring coefficients [k_0 … k_n], N·m/radⁱ.
+    #[getter]
+    fn coefficients<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.spring().coefficients().to_vec())
+    }
+    #[getter]
+    fn follower_rate_n_per_m(&self) -> f64 {
+        self.inner.follower_rate_n_per_m()
+    }
+    #[getter]
+    fn c_m2(&self) -> f64 {
+        self.inner.c_m2()
+    }
+    #[getter]
+    fn prime_radius_m(&self) -> f64 {
+        self.inner.prime_radius_m()
+    }
+    #[getter]
+    fn roller_radius_m(&self) -> f64 {
+        self.inner.roller_radius_m()
+    }
+    #[getter]
+    fn eccentricity_m(&self) -> f64 {
+        self.inner.eccentricity_m()
+    }
+
+    /// The same cam with constant c (m²).
+    fn with_c(&self, c_m2: f64) -> PyResult<Self> {
+        self.inner.with_c(c_m2).map(|inner| Self { inner }).map_err(cam_err)
+    }
+
+    /// (s, s′, s″): follower displacement (m) and its θ-derivatives (m/rad, m/rad²), Eqs 23, 28,
+    /// 29; floats for a float θ, arrays for an array. CamDesignError where f + c ≤ 0.
+    fn displacement(&self, py: Python<'_>, theta: &Bound<'_, PyAny>) -> PyResult<(Py<PyAny>, Py<PyAny>, Py<PyAny>)> {
+        let c = &self.inner;
+        Ok((
+            map_theta(py, theta, |t| c.follower(t).map(|f| f.s_m))?,
+            map_theta(py, theta, |t| c.follower(t).map(|f| f.ds_m_per_rad))?,
+            map_theta(py, theta, |t| c.follower(t).map(|f| f.d2s_m_per_rad2))?,
+        ))
+    }
+
+    /// Cam torque T_c = −k_c s s′, N·m (Eq 21); equals −Σ k_i θ^i for any c.
+    fn torque(&self, py: Python<'_>, theta: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        map_theta(py, theta, |t| self.inner.torque_nm(t))
+    }
+
+    /// Pressure angle φ, rad (Norton's eccentric form).
+    fn pressure_angle(&self, py: Python<'_>, theta: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        map_theta(py, theta, |t| self.inner.pressure_angle_rad(t))
+    }
+
+    /// Pitch-curve radius of curvature, m: Eq 26 as printed (exact=False) or the exact eccentric
+    /// form (exact=True). Positive where convex.
+    #[pyo3(signature = (theta, exact=false))]
+    fn curvature_radius(
+        &self,
+        py: Python<'_>,
+        theta: &Bound<'_, PyAny>,
+        exact: bool,
+    ) -> PyResult<Py<PyAny>> {
+        let form = if exact { CurvatureForm::Exact } else { CurvatureForm::Eq26 };
+        map_theta(py, theta, |t| self.inner.curvature_radius_m(t, form))
+    }
+
+    /// The checks of Eq 27 over [theta_min, theta_max] (rad) at n points: a dict with
+    /// `max_pressure_angle_rad` (+ `_at_rad`), `min_curvature_eq26_m`, `min_curvature_exact_m`
+    /// (+ `_at_rad`), `min_displacement_m`, `pressure_ok`, `curvature_ok` (Eq 26),
+    /// `curvature_exact_ok`.
+    #[pyo3(signature = (theta_min, theta_max, n=2001, *, max_pressure_angle_rad=std::f64::consts::FRAC_PI_6, min_curvature_over_roller=1.5))]
+    fn check<'py>(
+        &self,
+        py: Python<'py>,
+        theta_min: f64,
+        theta_max: f64,
+        n: usize,
+        max_pressure_angle_rad: f64,
+        min_curvature_over_roller: f64,
+    ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        let c = py
+            .detach(|| {
+                self.inner.check(
+                    theta_min,
+                    theta_max,
+                    n,
+                    limits(max_pressure_angle_rad, min_curvature_over_roller),
+                )
+            })
+            .map_err(cam_err)?;
+        let d = pyo3::types::PyDict::new(py);
+        d.set_item("theta_min_rad", c.theta_min_rad)?;
+        d.set_item("theta_max_rad", c.theta_max_rad)?;
+        d.set_item("max_pressure_angle_rad", c.max_pressure_angle_rad)?;
+        d.set_item("max_pressure_angle_at_rad", c.max_pressure_angle_at_rad)?;
+        d.set_item("min_curvature_eq26_m", c.min_curvature_eq26_m)?;
+        d.set_item("min_curvature_eq26_at_rad", c.min_curvature_eq26_at_rad)?;
+        d.set_item("min_curvature_exact_m", c.min_curvature_exact_m)?;
+        d.set_item("min_curvature_exact_at_rad", c.min_curvature_exact_at_rad)?;
+        d.set_item("min_displacement_m", c.min_displacement_m)?;
+        d.set_item("pressure_ok", c.pressure_ok())?;
+        d.set_item("curvature_ok", c.curvature_ok(CurvatureForm::Eq26))?;
+        d.set_item("curvature_exact_ok", c.curvature_ok(CurvatureForm::Exact))?;
+        Ok(d)
+    }
+
+    /// Pitch curve and cam surface over the functional range (default −22…+20°, Fig 13) at n
+    /// points: (theta_rad (n,), pitch_m (n, 2), surface_m (n, 2)) in the cam frame, m.
+    #[pyo3(signature = (n=361, theta_min=FUNCTIONAL_MIN_DEG.to_radians(), theta_max=FUNCTIONAL_MAX_DEG.to_radians()))]
+    #[allow(clippy::type_complexity)]
+    fn profile<'py>(
+        &self,
+        py: Python<'py>,
+        n: usize,
+        theta_min: f64,
+        theta_max: f64,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)>
+    {
+        let p = py.detach(|| self.inner.profile(theta_min, theta_max, n)).map_err(cam_err)?;
+        Ok((
+            readonly_vec(py, p.theta_rad),
+            readonly_points(py, &p.pitch_m)?,
+            readonly_points(py, &p.surface_m)?,
+        ))
+    }
+
+    /// Writes the profile as an R12 ASCII DXF in millimetres (layers PITCH, CAM_SURFACE,
+    /// FUNCTIONAL_RANGE, CAM_AXIS).
+    #[pyo3(signature = (path, n=361, theta_min=FUNCTIONAL_MIN_DEG.to_radians(), theta_max=FUNCTIONAL_MAX_DEG.to_radians()))]
+    fn write_dxf(
+        &self,
+        py: Python<'_>,
+        path: PathBuf,
+        n: usize,
+        theta_min: f64,
+        theta_max: f64,
+    ) -> PyResult<()> {
+        let p = py.detach(|| self.inner.profile(theta_min, theta_max, n)).map_err(cam_err)?;
+        py.detach(|| p.write_dxf_file(&path)).map_err(export_err)
+    }
+
+    /// Writes the profile as CSV: theta_rad, pitch_x_mm, pitch_y_mm, surface_x_mm, surface_y_mm.
+    #[pyo3(signature = (path, n=361, theta_min=FUNCTIONAL_MIN_DEG.to_radians(), theta_max=FUNCTIONAL_MAX_DEG.to_radians()))]
+    fn write_csv(
+        &self,
+        py: Python<'_>,
+        path: PathBuf,
+        n: usize,
+        theta_min: f64,
+        theta_max: f64,
+    ) -> PyResult<()> {
+        let p = py.detach(|| self.inner.profile(theta_min, theta_max, n)).map_err(cam_err)?;
+        py.detach(|| p.write_csv_file(&path)).map_err(export_err)
+    }
+
+    fn __repr__(&self) -> String {
+        let c = &self.inner;
+        format!(
+            "Cam(coefficients={:?}, follower_rate_n_per_m={}, c_m2={}, prime_radius_m={}, roller_radius_m={}, eccentricity_m={})",
+            c.spring().coefficients(),
+            c.follower_rate_n_per_m(),
+            c.c_m2(),
+            c.prime_radius_m(),
+            c.roller_radius_m(),
+            c.eccentricity_m()
+        )
+    }
+}
+
+/// The smallest c (m²) for which `cam` (its other parameters) passes both checks of Eq 27 over
+/// [theta_min, theta_max] (rad) with a relative `margin` in [0, 1); curvature by Eq 26
+/// (exact=False) or the exact form. CamDesignError if none up to s_min = 1 m.
+#[pyfunction]
+#[pyo3(signature = (cam, theta_min, theta_max, *, n=2001, margin=0.0, exact=false, max_pressure_angle_rad=std::f64::consts::FRAC_PI_6, min_curvature_over_roller=1.5))]
+fn smallest_cam_constant(
+    py: Python<'_>,
+    cam: &Cam,
+    theta_min: f64,
+    theta_max: f64,
+    n: usize,
+    margin: f64,
+    exact: bool,
+    max_pressure_angle_rad: f64,
+    min_curvature_over_roller: f64,
+) -> PyResult<f64> {
+    let form = if exact { CurvatureForm::Exact } else { CurvatureForm::Eq26 };
+    py.detach(|| {
+        cam::smallest_cam_constant(
+            &cam.inner,
+            theta_min,
+            theta_max,
+            n,
+            limits(max_pressure_angle_rad, min_curvature_over_roller),
+            margin,
+            form,
+        )
+    })
+    .map_err(cam_err)
+}
+
+/// Fig 12: max|φ| (rad) over [theta_min, theta_max] for each eccentricity (rows, m) and follower
+/// rate (columns, N/m), other parameters from `cam`; NaN marks cells with no real profile.
+#[pyfunction]
+#[pyo3(signature = (cam, eccentricity_m, follower_rate_n_per_m, theta_min, theta_max, n=501))]
+fn cam_design_map<'py>(
+    py: Python<'py>,
+    cam: &Cam,
+    eccentricity_m: &Bound<'py, PyAny>,
+    follower_rate_n_per_m: &Bound<'py, PyAny>,
+    theta_min: f64,
+    theta_max: f64,
+    n: usize,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let (d, k) = (f64_array(eccentricity_m)?, f64_array(follower_rate_n_per_m)?);
+    let (d, k) = (d.as_slice()?, k.as_slice()?);
+    let v = py
+        .detach(|| cam::cam_design_map(&cam.inner, d, k, theta_min, theta_max, n))
+        .map_err(cam_err)?;
+    let a = PyArray1::from_vec(py, v).reshape([d.len(), k.len()])?;
+    a.readwrite().make_nonwriteable();
+    Ok(a)
+}
+
+// ---------------------------------------------------------------- bench analysis
+
+/// The measured elastic response against the design (§5).
+#[pyclass(name = "BenchAnalysis", module = "pyankle", frozen)]
+#[derive(Debug)]
+pub struct BenchAnalysis {
+    inner: bench::BenchAnalysis,
+}
+
+#[pymethods]
+impl BenchAnalysis {
+    /// Ankle angle θ̂ per record, rad (Eqs 33–34).
+    #[getter]
+    fn theta_rad<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.theta_rad.clone())
+    }
+    /// Measured cam torque T̂_c per record, N·m (Eqs 31–32).
+    #[getter]
+    fn torque_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.torque_nm.clone())
+    }
+    /// Design torque T_p*(θ̂) per record, N·m.
+    #[getter]
+    fn design_torque_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.design_torque_nm.clone())
+    }
+    /// %E_max (Eq 35), percent.
+    #[getter]
+    fn max_error_pct(&self) -> f64 {
+        self.inner.max_error_pct
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "BenchAnalysis({} records, max_error_pct={:.3})",
+            self.inner.theta_rad.len(),
+            self.inner.max_error_pct
+        )
+    }
+}
+
+/// Bench records → angle, torque and %E_max (Eqs 31–35): imposed displacement Δy (m), load-cell
+/// F_x and F_z (N), fixture x0, y0 and cylinder radius R (m), design spring coefficients.
+#[pyfunction]
+fn bench_analysis(
+    py: Python<'_>,
+    delta_y_m: &Bound<'_, PyAny>,
+    force_x_n: &Bound<'_, PyAny>,
+    force_z_n: &Bound<'_, PyAny>,
+    x0_m: f64,
+    y0_m: f64,
+    cylinder_radius_m: f64,
+    coefficients: &Bound<'_, PyAny>,
+) -> PyResult<BenchAnalysis> {
+    let (a, b, c, k) =
+        (f64_array(delta_y_m)?, f64_array(force_x_n)?, f64_array(force_z_n)?, f64_array(coefficients)?);
+    let (a, b, c) = (a.as_slice()?, b.as_slice()?, c.as_slice()?);
+    let spring =
+        ParallelSpring::new(k.as_slice()?).map_err(|e| ParameterError::new_err(e.to_string()))?;
+    let fixture = Fixture { x0_m, y0_m, cylinder_radius_m };
+    py.detach(|| bench::bench_analysis(a, b, c, fixture, &spring))
+        .map(|inner| BenchAnalysis { inner })
+        .map_err(bench_err)
+}
+
+/// Least-squares shims (Eqs 36–39), m: returns (s̄₁ measured preload error, s̄₂ preload the
+/// design needs with the measured rate, s̄* = s̄₂ − s̄₁ the shim to add).
+#[pyfunction]
+fn shim_correction(
+    py: Python<'_>,
+    theta: &Bound<'_, PyAny>,
+    measured_torque: &Bound<'_, PyAny>,
+    cam: &Cam,
+    measured_rate_n_per_m: f64,
+) -> PyResult<(f64, f64, f64)> {
+    let (a, b) = (f64_array(theta)?, f64_array(measured_torque)?);
+    let (a, b) = (a.as_slice()?, b.as_slice()?);
+    let s = py
+        .detach(|| bench::shim_correction(a, b, &cam.inner, measured_rate_n_per_m))
+        .map_err(bench_err)?;
+    Ok((s.measured_shim_m, s.design_shim_m, s.correction_m))
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<SpringMetrics>()?;
+    m.add_class::<SpringOptimum>()?;
+    m.add_class::<Cam>()?;
+    m.add_class::<BenchAnalysis>()?;
+    m.add_function(wrap_pyfunction!(spring_metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(optimize_parallel_spring, m)?)?;
+    m.add_function(wrap_pyfunction!(degree_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(table2_rows, m)?)?;
+    m.add_function(wrap_pyfunction!(parallel_spring_torque, m)?)?;
+    m.add_function(wrap_pyfunction!(smallest_cam_constant, m)?)?;
+    m.add_function(wrap_pyfunction!(cam_design_map, m)?)?;
+    m.add_function(wrap_pyfunction!(bench_analysis, m)?)?;
+    m.add_function(wrap_pyfunction!(shim_correction, m)?)?;
+    Ok(())
+}
