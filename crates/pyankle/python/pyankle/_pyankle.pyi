@@ -136,7 +136,7 @@ def optimize_parallel_spring(
     torque: npt.ArrayLike,
     dt: float,
     degree: int,
-    weights: Tuple[float, float, float] = (1.0, 1.0, 1.0),
+    weights: Tuple[float, float, float] = ...,
 ) -> SpringOptimum: ...
 def degree_sweep(
     theta: npt.ArrayLike,
@@ -144,7 +144,7 @@ def degree_sweep(
     torque: npt.ArrayLike,
     dt: float,
     degrees: Sequence[int],
-    weights: Tuple[float, float, float] = (1.0, 1.0, 1.0),
+    weights: Tuple[float, float, float] = ...,
 ) -> Tuple[list[SpringOptimum], _FloatArray]: ...
 def table2_rows(
     theta: npt.ArrayLike, theta_dot: npt.ArrayLike, torque: npt.ArrayLike, dt: float, mass_kg: float = 1.0
