@@ -9,6 +9,7 @@ use std::process::ExitCode;
 // --- issue 3: `mod maccepa;` ---
 
 // --- issue 4: `mod spring;` ---
+mod spring;
 
 #[derive(Debug, Parser)]
 #[command(name = "ankle-design", version, about = "Design tools for the ankle-knee prosthesis")]
@@ -34,6 +35,10 @@ enum Command {
     // --- issue 3 subcommands ---
 
     // --- issue 4 subcommands ---
+    /// Optimise the parallel spring (Eq 8, Clarabel LP) on the reference gait.
+    SpringOptimize(spring::SpringOptimizeArgs),
+    /// Check a cam (Table 3 defaults) and write its profile as CSV and/or DXF.
+    CamProfile(spring::CamProfileArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -58,6 +63,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } // --- issue 3 dispatch ---
 
           // --- issue 4 dispatch ---
+        Command::SpringOptimize(a) => spring::spring_optimize(a),
+        Command::CamProfile(a) => spring::cam_profile(a),
     }
 }
 
