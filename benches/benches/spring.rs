@@ -30,8 +30,16 @@ fn bench(c: &mut Criterion) {
     c.bench_function("cam_smallest_constant_501", |b| {
         b.iter(|| {
             black_box(
-                smallest_cam_constant(&cam, lo, hi, 501, CamLimits::default(), 0.0, CurvatureForm::Eq26)
-                    .expect("exists"),
+                smallest_cam_constant(
+                    &cam,
+                    lo,
+                    hi,
+                    501,
+                    CamLimits::default(),
+                    0.0,
+                    CurvatureForm::Eq26,
+                )
+                .expect("exists"),
             )
         })
     });

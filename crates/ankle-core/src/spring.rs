@@ -556,8 +556,8 @@ pub fn optimize(
     };
     let mut k = [0.0; MAX_DEGREE + 1];
     let mut scale = 1.0;
-    for j in 0..nk {
-        k[j] = sol.x[j] / scale;
+    for (kj, xj) in k.iter_mut().zip(&sol.x[..nk]) {
+        *kj = xj / scale;
         scale *= theta_s;
     }
     if k[..nk].iter().any(|v| !v.is_finite()) {

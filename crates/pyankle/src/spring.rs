@@ -51,7 +51,7 @@ fn export_err(e: ExportError) -> PyErr {
 /// Any 1-D sequence or array as a contiguous float64 numpy array.
 fn f64_array<'py>(x: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArray1<'py, f64>> {
     let np = x.py().import("numpy")?;
-    np.getattr("ascontiguousarray")?.call1((x, "float64"))?.extract().map_err(Into::into)
+    np.getattr("ascontiguousarray")?.call1((x, "float64"))?.extract()
 }
 
 /// A float, or a 1-D array of floats, for functions that map θ elementwise.
@@ -353,7 +353,8 @@ fn parallel_spring_torque(
     coefficients: &Bound<'_, PyAny>,
 ) -> PyResult<Py<PyAny>> {
     let k = f64_array(coefficients)?;
-    let s = ParallelSpring::new(k.as_slice()?).map_err(|e| ParameterError::new_err(e.to_string()))?;
+    let s =
+        ParallelSpring::new(k.as_slice()?).map_err(|e| ParameterError::new_err(e.to_string()))?;
     map_theta(py, theta, |t| Ok(s.torque_nm(t)))
 }
 
@@ -432,7 +433,11 @@ impl Cam {
 
     /// (s, s′, s″): follower displacement (m) and its θ-derivatives (m/rad, m/rad²), Eqs 23, 28,
     /// 29; floats for a float θ, arrays for an array. CamDesignError where f + c ≤ 0.
-    fn displacement(&self, py: Python<'_>, theta: &Bound<'_, PyAny>) -> PyResult<(Py<PyAny>, Py<PyAny>, Py<PyAny>)> {
+    fn displacement(
+        &self,
+        py: Python<'_>,
+        theta: &Bound<'_, PyAny>,
+    ) -> PyResult<(Py<PyAny>, Py<PyAny>, Py<PyAny>)> {
         let c = &self.inner;
         Ok((
             map_theta(py, theta, |t| c.follower(t).map(|f| f.s_m))?,
@@ -674,8 +679,12 @@ fn bench_analysis(
     cylinder_radius_m: f64,
     coefficients: &Bound<'_, PyAny>,
 ) -> PyResult<BenchAnalysis> {
-    let (a, b, c, k) =
-        (f64_array(delta_y_m)?, f64_array(force_x_n)?, f64_array(force_z_n)?, f64_array(coefficients)?);
+    let (a, b, c, k) = (
+        f64_array(delta_y_m)?,
+        f64_array(force_x_n)?,
+        f64_array(force_z_n)?,
+        f64_array(coefficients)?,
+    );
     let (a, b, c) = (a.as_slice()?, b.as_slice()?, c.as_slice()?);
     let spring =
         ParallelSpring::new(k.as_slice()?).map_err(|e| ParameterError::new_err(e.to_string()))?;

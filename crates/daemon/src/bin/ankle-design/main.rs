@@ -62,7 +62,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         } // --- issue 3 dispatch ---
 
-          // --- issue 4 dispatch ---
+        // --- issue 4 dispatch ---
         Command::SpringOptimize(a) => spring::spring_optimize(a),
         Command::CamProfile(a) => spring::cam_profile(a),
     }

@@ -3,10 +3,10 @@
 //! Millimetres, degrees and kN/m appear only in option names that say so; everything is converted
 //! to SI before it reaches the models.
 
-use anyhow::{Context, bail};
 use ankle_core::GaitCycle;
 use ankle_core::cam::{Cam, CamLimits};
 use ankle_core::spring::{Stride, optimize as solve};
+use anyhow::{Context, bail};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -80,7 +80,11 @@ pub fn spring_optimize(a: SpringOptimizeArgs) -> anyhow::Result<()> {
     let m = &o.metrics;
     println!(
         "E+ {:.4} J  E- {:.4} J  peak P+ {:.3} W  peak |T| {:.3} N·m  objective {:.6}",
-        m.positive_energy_j, m.negative_energy_j, m.peak_positive_power_w, m.peak_torque_nm, o.objective
+        m.positive_energy_j,
+        m.negative_energy_j,
+        m.peak_positive_power_w,
+        m.peak_torque_nm,
+        o.objective
     );
     Ok(())
 }
