@@ -141,6 +141,9 @@ pub enum OptimizeError {
         "weights are all zero; at least one of w1 (energy), w2 (power), w3 (torque) must be > 0"
     )]
     AllWeightsZero,
+    /// The body mass for per-kg rows is not a positive finite number.
+    #[error("mass_kg = {value} must be positive and finite")]
+    BadMass { value: f64 },
     /// An empty list of degrees for a sweep.
     #[error("degree sweep needs at least one degree")]
     NoDegrees,
@@ -667,11 +670,7 @@ pub const TABLE2_PAPER: [(&str, f64, f64, f64); 5] = [
 /// do not depend on it otherwise.
 pub fn table2_rows(stride: &Stride<'_>, mass_kg: f64) -> Result<[Table2Row; 5], OptimizeError> {
     if !(mass_kg > 0.0 && mass_kg.is_finite()) {
-        return Err(OptimizeError::Stride(StrideError::NotFinite {
-            field: "mass_kg (must be > 0)",
-            index: 0,
-            value: mass_kg,
-        }));
+        return Err(OptimizeError::BadMass { value: mass_kg });
     }
     let zero = ParallelSpring::new(&[0.0]).expect("one finite coefficient");
     let row = |label, degree, weights, spring: &ParallelSpring, m: &SpringMetrics| Table2Row {
@@ -887,11 +886,99 @@ mod tests {
         assert!(rows[4].peak_torque_nm_per_kg < 0.6 * d.peak_torque_nm_per_kg);
         assert!(rows[4].peak_positive_power_w_per_kg < 0.6 * d.peak_positive_power_w_per_kg);
         assert!(rows[3].peak_torque_nm_per_kg <= rows[1].peak_torque_nm_per_kg);
+        assert_eq!(
+            table2_rows(&Stride::from_gait(&g), 0.0).unwrap_err().to_string(),
+            "mass_kg = 0 must be positive and finite"
+        );
         // Mass only scales the rows.
         let g80 = g.scaled(Some(80.0), None).unwrap();
         let rows80 = table2_rows(&Stride::from_gait(&g80), 80.0).unwrap();
         for (a, b) in rows.iter().zip(&rows80) {
             assert!((a.peak_torque_nm_per_kg - b.peak_torque_nm_per_kg).abs() < 1e-6);
+        }
+    }
+
+    /// Eq 8 in a second standard form: the power split `P_a = p⁺ − p⁻` with `p± ≥ 0` as equality
+    /// rows in a zero cone (Eqs 11–12), raw monomials (no scaling), every epigraph always present.
+    fn split_form_objective(s: &Stride<'_>, n: usize, w: [f64; 3]) -> f64 {
+        use clarabel::algebra::CscMatrix;
+        use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT};
+        let p = s.len();
+        let nk = n + 1;
+        // x = [k (nk) | p⁺ (p) | p⁻ (p) | t_P | t_T]
+        let (pp, pm, tp, tt) = (nk, nk + p, nk + 2 * p, nk + 2 * p + 1);
+        let nvar = tt + 1;
+        let mut q = vec![0.0; nvar];
+        q[pp..pp + p].iter_mut().for_each(|v| *v = w[0] * s.dt_s());
+        q[tp] = w[1];
+        q[tt] = w[2];
+        let (mut r, mut c, mut v, mut b) = (vec![], vec![], vec![], vec![]);
+        let mut row = 0;
+        let put = |r: &mut Vec<usize>, c: &mut Vec<usize>, v: &mut Vec<f64>, i, j, x| {
+            r.push(i);
+            c.push(j);
+            v.push(x);
+        };
+        // Zero cone: θ̇ Θᵀk − p⁺ + p⁻ = −T_d θ̇.
+        for i in 0..p {
+            let (th, wd, td) = (s.theta_rad()[i], s.theta_dot_rad_s()[i], s.torque_nm()[i]);
+            for j in 0..nk {
+                put(&mut r, &mut c, &mut v, row, j, wd * th.powi(j as i32));
+            }
+            put(&mut r, &mut c, &mut v, row, pp + i, -1.0);
+            put(&mut r, &mut c, &mut v, row, pm + i, 1.0);
+            b.push(-td * wd);
+            row += 1;
+        }
+        let nzero = row;
+        // Nonnegative cone rows (A x ≤ b).
+        for i in 0..p {
+            let (th, td) = (s.theta_rad()[i], s.torque_nm()[i]);
+            for col in [pp + i, pm + i] {
+                put(&mut r, &mut c, &mut v, row, col, -1.0);
+                b.push(0.0);
+                row += 1;
+            }
+            put(&mut r, &mut c, &mut v, row, pp + i, 1.0);
+            put(&mut r, &mut c, &mut v, row, tp, -1.0);
+            b.push(0.0);
+            row += 1;
+            for sign in [1.0, -1.0] {
+                for j in 0..nk {
+                    put(&mut r, &mut c, &mut v, row, j, sign * th.powi(j as i32));
+                }
+                put(&mut r, &mut c, &mut v, row, tt, -1.0);
+                b.push(-sign * td);
+                row += 1;
+            }
+        }
+        let a = CscMatrix::new_from_triplets(row, nvar, r, c, v);
+        let cones =
+            [SupportedConeT::ZeroConeT(nzero), SupportedConeT::NonnegativeConeT(row - nzero)];
+        let settings = DefaultSettingsBuilder::default().verbose(false).build().unwrap();
+        let pz = CscMatrix::<f64>::zeros((nvar, nvar));
+        let mut solver = DefaultSolver::new(&pz, &q, &a, &b, &cones, settings).unwrap();
+        solver.solve();
+        let k = &solver.solution.x[..nk];
+        metrics(s, &ParallelSpring::new(k).unwrap()).objective(w)
+    }
+
+    #[test]
+    fn a_second_lp_formulation_reaches_the_same_objective() {
+        let g = winter80();
+        let (th, w, tq, dt) = synthetic(150);
+        let syn = Stride::new(&th, &w, &tq, dt).unwrap();
+        for s in [Stride::from_gait(&g), syn] {
+            for n in [0, 1, 3, 4] {
+                for wt in [[1.0, 1.0, 1.0], [0.0, 0.0, 1.0], [2.0, 0.3, 0.0]] {
+                    let a = optimize(&s, n, wt).unwrap().objective;
+                    let b = split_form_objective(&s, n, wt);
+                    assert!(
+                        (a - b).abs() <= 1e-6 * (1.0 + b.abs()),
+                        "n = {n}, w = {wt:?}: {a} vs {b}"
+                    );
+                }
+            }
         }
     }
 

@@ -163,23 +163,24 @@ def test_metrics_reject_non_finite_coefficients() -> None:
 
 
 def test_the_gil_is_released_during_a_sweep() -> None:
-    # A Python thread keeps counting while the sweep runs in another thread.
-    th, thd, tq, dt = winter80()
+    # The main thread can only count while the sweep runs in the worker if the sweep has released
+    # the GIL: with the GIL held, the main thread wakes from its sleep only after the call returns.
     g = GaitCycle.winter1991().scaled(mass_kg=80, stride_s=1.0).resampled(1000)
     th, thd, tq, dt = g.ankle_angle_rad, g.ankle_velocity_rad_s, g.ankle_torque_nm, 1.0 / 1000
-    ticks = 0
-    done = threading.Event()
+    started, done = threading.Event(), threading.Event()
 
     def work() -> None:
-        pyankle.degree_sweep(th, thd, tq, dt, [1, 2, 3, 4], (1, 1, 1))
+        started.set()
+        pyankle.degree_sweep(th, thd, tq, dt, [1, 2, 3, 4, 5], (1, 1, 1))
         done.set()
 
     t = threading.Thread(target=work)
     t.start()
-    start = time.perf_counter()
+    started.wait()
+    time.sleep(0.02)  # let the worker enter the Rust call
+    ticks = 0
     while not done.is_set():
         ticks += 1
-        time.sleep(0)
+        time.sleep(0.001)
     t.join()
-    elapsed = time.perf_counter() - start
-    assert elapsed > 0.02 and ticks > 100
+    assert ticks > 10
