@@ -23,7 +23,7 @@ pub struct SpringOptimizeArgs {
     #[arg(long, default_value_t = 3)]
     degree: usize,
     /// Weights w1,w2,w3 of energy, peak power and peak torque (Eq 8).
-    #[arg(long, default_value = "1,1,1", value_delimiter = ',', num_args = 3)]
+    #[arg(long, default_value = "1,1,1", value_delimiter = ',')]
     weights: Vec<f64>,
     /// Use Winter 2009 instead of Winter 1991.
     #[arg(long)]
@@ -72,7 +72,10 @@ pub struct CamProfileArgs {
 pub fn spring_optimize(a: SpringOptimizeArgs) -> anyhow::Result<()> {
     let base = if a.winter2009 { GaitCycle::winter2009() } else { GaitCycle::winter1991() };
     let g = base.scaled_to(a.mass_kg, a.stride_s)?;
-    let w = [a.weights[0], a.weights[1], a.weights[2]];
+    let [w1, w2, w3] = a.weights[..] else {
+        bail!("--weights needs three values w1,w2,w3, got {}", a.weights.len());
+    };
+    let w = [w1, w2, w3];
     let o = solve(&Stride::from_gait(&g), a.degree, w)?;
     println!("{}: {} samples, {} kg, stride {} s", g.name(), g.len(), a.mass_kg, a.stride_s);
     println!("degree {} weights {:?}: {} in {} iterations", a.degree, w, o.status, o.iterations);
