@@ -16,6 +16,7 @@ mod maccepa;
 mod motor;
 
 // --- parallel spring and cam bindings (issue 4): `mod spring;` ---
+mod spring;
 
 // --- knee bindings (issue 5): `mod knee;` ---
 
@@ -31,6 +32,7 @@ fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     motor::register(m)?;
 
     // issue 4: spring::register(m)?;
+    spring::register(m)?;
 
     // issue 5: knee::register(m)?;
 

@@ -37,6 +37,21 @@ from ._pyankle import (
 )
 
 # --- parallel spring and cam (issue 4) ---
+from ._pyankle import (
+    BenchAnalysis,
+    Cam,
+    SpringMetrics,
+    SpringOptimum,
+    bench_analysis,
+    cam_design_map,
+    degree_sweep,
+    optimize_parallel_spring,
+    parallel_spring_torque,
+    shim_correction,
+    smallest_cam_constant,
+    spring_metrics,
+    table2_rows,
+)
 
 # --- knee (issue 5) ---
 
@@ -63,6 +78,19 @@ __all__ = [
     "maccepa_design_search",
     "maccepa_stride",
     # --- issue 4 names ---
+    "BenchAnalysis",
+    "Cam",
+    "SpringMetrics",
+    "SpringOptimum",
+    "bench_analysis",
+    "cam_design_map",
+    "degree_sweep",
+    "optimize_parallel_spring",
+    "parallel_spring_torque",
+    "shim_correction",
+    "smallest_cam_constant",
+    "spring_metrics",
+    "table2_rows",
     # --- issue 5 names ---
 ]
 

@@ -10,6 +10,7 @@ use std::process::ExitCode;
 mod maccepa;
 
 // --- issue 4: `mod spring;` ---
+mod spring;
 
 #[derive(Debug, Parser)]
 #[command(name = "ankle-design", version, about = "Design tools for the ankle-knee prosthesis")]
@@ -36,6 +37,10 @@ enum Command {
     /// MACCEPA design search (Eq. 4, Fig. 3): peak actuator power over a (k, P) grid, as CSV.
     MaccepaSearch(maccepa::SearchArgs),
     // --- issue 4 subcommands ---
+    /// Optimise the parallel spring (Eq 8, Clarabel LP) on the reference gait.
+    SpringOptimize(spring::SpringOptimizeArgs),
+    /// Check a cam (Table 3 defaults) and write its profile as CSV and/or DXF.
+    CamProfile(spring::CamProfileArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -60,6 +65,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } // --- issue 3 dispatch ---
         Command::MaccepaSearch(args) => maccepa::run(args),
         // --- issue 4 dispatch ---
+        Command::SpringOptimize(a) => spring::spring_optimize(a),
+        Command::CamProfile(a) => spring::cam_profile(a),
     }
 }
 
