@@ -286,7 +286,8 @@ impl Insole {
     }
 
     /// Raw channels that read back as `force_n` at `cop_m` along the foot (module docs), with the
-    /// default spread. Writes `out`; allocation-free, 200 bisection steps at most.
+    /// default spread. Writes `out`; allocation-free, at most 128 bracketing and 200 bisection
+    /// steps.
     pub fn synthesize(
         &self,
         force_n: f64,
@@ -343,7 +344,22 @@ impl Insole {
                 }
                 sx / s
             };
-            let (mut a, mut b) = (lo - 1.0, hi + 1.0);
+            // Bracket the centre: the centroid tends to the end rows only as μ → ∓∞ (how fast
+            // depends on σ), so widen the bracket by doubling until it holds the target.
+            let span = hi - lo;
+            let (mut a, mut b) = (lo - span, hi + span);
+            for _ in 0..64 {
+                if centroid(a, &mut w) <= cop_m {
+                    break;
+                }
+                a = lo - 2.0 * (lo - a);
+            }
+            for _ in 0..64 {
+                if centroid(b, &mut w) >= cop_m {
+                    break;
+                }
+                b = hi + 2.0 * (b - hi);
+            }
             for _ in 0..200 {
                 let mid = 0.5 * (a + b);
                 if centroid(mid, &mut w) < cop_m {
@@ -544,6 +560,16 @@ mod tests {
             assert!((r.cop.unwrap().x_m - c).abs() < 1e-9, "{k}: {:?} vs {c}", r.cop);
             assert!(r.cop.unwrap().y_m.abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn synthesis_reaches_a_cop_next_to_the_end_row_with_a_wide_spread() {
+        // Found by the Python property test: σ = 0.0625 m, CoP 3 µm from the heel row.
+        let ins = Insole::default();
+        let mut raw = [0.0; CHANNELS];
+        let c = 0.0075 + 1e-5 * 0.225;
+        ins.synthesize_with_spread(1.0, c, 0.0625, &mut raw).unwrap();
+        assert!((ins.force_and_cop(&raw).unwrap().cop.unwrap().x_m - c).abs() < 1e-12);
     }
 
     #[test]

@@ -15,6 +15,7 @@ mod util;
 // --- parallel spring and cam bindings (issue 4): `mod spring;` ---
 
 // --- knee bindings (issue 5): `mod knee;` ---
+mod knee;
 
 #[pymodule]
 fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -27,6 +28,7 @@ fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // issue 4: spring::register(m)?;
 
     // issue 5: knee::register(m)?;
+    knee::register(m)?;
 
     Ok(())
 }

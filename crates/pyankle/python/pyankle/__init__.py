@@ -29,6 +29,18 @@ from ._pyankle import (
 # --- parallel spring and cam (issue 4) ---
 
 # --- knee (issue 5) ---
+from ._pyankle import (
+    EnergyTransfer,
+    GaitStateMachine,
+    GaitStep,
+    Insole,
+    Knee,
+    KneeConfig,
+    KneeLocks,
+    LockState,
+    SensorError,
+    energy_transfer,
+)
 
 __all__ = [
     "CamDesignError",
@@ -42,6 +54,16 @@ __all__ = [
     # --- issue 3 names ---
     # --- issue 4 names ---
     # --- issue 5 names ---
+    "EnergyTransfer",
+    "GaitStateMachine",
+    "GaitStep",
+    "Insole",
+    "Knee",
+    "KneeConfig",
+    "KneeLocks",
+    "LockState",
+    "SensorError",
+    "energy_transfer",
 ]
 
 del _pyankle

@@ -1,0 +1,972 @@
+//! Knee bindings (`knee-core`): `KneeConfig`, `Knee`, `LockState`, `KneeLocks`, `Insole`,
+//! `GaitStateMachine`, `GaitStep`, `energy_transfer` / `EnergyTransfer`, and `SensorError`.
+//!
+//! Thin: conversion, GIL release around the stride analysis, exception mapping (config and
+//! argument errors → `ParameterError`, gait problems → `GaitDataError`, an unreadable insole frame
+//! → `SensorError`), each with the Rust message unchanged.
+
+use crate::errors::{GaitDataError, ParameterError, PyankleError};
+use crate::gait::GaitCycle;
+use crate::util::readonly_vec;
+use knee_core::energy::{self, EnergyError, EnergyOptions, EtModel};
+use knee_core::insole::{CHANNELS, Channels, InsoleCalibration, InsoleLayout};
+use knee_core::locks::{EtState, KneeLocks as CoreLocks, LockState as CoreLockState, WaState};
+use knee_core::springs::{BaselineSpring, EtCable, WaSpring};
+use knee_core::state_machine::{
+    EVENT_NAMES, FallbackReason, FootInput, GaitConfig, GaitInputs,
+    GaitStateMachine as CoreMachine, Output, Side, Tunables,
+};
+use knee_core::{Insole as CoreInsole, Knee as CoreKnee, KneeConfig as CoreConfig};
+use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayLikeDyn};
+use pyo3::create_exception;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+create_exception!(
+    pyankle,
+    SensorError,
+    PyankleError,
+    "A sensor frame could not be read (e.g. a non-finite insole channel)."
+);
+
+fn param(e: impl std::fmt::Display) -> PyErr {
+    ParameterError::new_err(e.to_string())
+}
+
+/// Floats or a 1-D array: `(values, was_scalar)`.
+fn floats(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<f64>, bool)> {
+    if let Ok(x) = obj.extract::<f64>() {
+        return Ok((vec![x], true));
+    }
+    let a: PyArrayLike1<'_, f64, AllowTypeChange> = obj.extract().map_err(|_| {
+        ParameterError::new_err(format!("{name} must be a float or a 1-D array of floats"))
+    })?;
+    Ok((a.as_array().iter().copied().collect(), false))
+}
+
+fn channels_from(v: &[f64], name: &str) -> PyResult<Channels> {
+    <Channels>::try_from(v).map_err(|_| {
+        ParameterError::new_err(format!(
+            "{name} has {} channels; exactly {CHANNELS} are required",
+            v.len()
+        ))
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Knee configuration, Eq. 5 and the locks
+
+/// The knee's parameters (all SI; defaults are the inferred design of `knee_core`, see
+/// `knee_core::springs`). Baseline spring: mounting points (x anterior, y proximal) from the knee
+/// centre in m, stiffness N/m, free length m (default: its length at 65° flexion). WA spring:
+/// N/m on a lever in m (160 N·m/rad by default). ET cable: N/m, knee lever m, release knee angle
+/// rad, heel lever m and its angle to the shank rad. Servo latency s.
+#[pyclass(name = "KneeConfig", module = "pyankle", frozen)]
+#[derive(Debug, Clone)]
+pub struct KneeConfig {
+    pub inner: CoreConfig,
+}
+
+#[pymethods]
+impl KneeConfig {
+    #[new]
+    #[pyo3(signature = (*, baseline_thigh_point_m=None, baseline_shank_point_m=None,
+        baseline_stiffness_n_per_m=None, baseline_free_length_m=None, wa_stiffness_n_per_m=None,
+        wa_lever_m=None, et_stiffness_n_per_m=None, et_knee_lever_m=None, et_release_knee_rad=None,
+        et_heel_lever_m=None, et_heel_lever_angle_rad=None, servo_latency_s=None))]
+    fn new(
+        baseline_thigh_point_m: Option<(f64, f64)>,
+        baseline_shank_point_m: Option<(f64, f64)>,
+        baseline_stiffness_n_per_m: Option<f64>,
+        baseline_free_length_m: Option<f64>,
+        wa_stiffness_n_per_m: Option<f64>,
+        wa_lever_m: Option<f64>,
+        et_stiffness_n_per_m: Option<f64>,
+        et_knee_lever_m: Option<f64>,
+        et_release_knee_rad: Option<f64>,
+        et_heel_lever_m: Option<f64>,
+        et_heel_lever_angle_rad: Option<f64>,
+        servo_latency_s: Option<f64>,
+    ) -> PyResult<Self> {
+        let d = CoreConfig::default();
+        let bl = BaselineSpring {
+            thigh_point_m: baseline_thigh_point_m.map_or(d.baseline.thigh_point_m, |p| [p.0, p.1]),
+            shank_point_m: baseline_shank_point_m.map_or(d.baseline.shank_point_m, |p| [p.0, p.1]),
+            stiffness_n_per_m: baseline_stiffness_n_per_m.unwrap_or(d.baseline.stiffness_n_per_m),
+            free_length_m: baseline_free_length_m.unwrap_or(d.baseline.free_length_m),
+        };
+        let wa = WaSpring {
+            stiffness_n_per_m: wa_stiffness_n_per_m.unwrap_or(d.wa.stiffness_n_per_m),
+            lever_m: wa_lever_m.unwrap_or(d.wa.lever_m),
+        };
+        let et = EtCable {
+            stiffness_n_per_m: et_stiffness_n_per_m.unwrap_or(d.et.stiffness_n_per_m),
+            knee_lever_m: et_knee_lever_m.unwrap_or(d.et.knee_lever_m),
+            release_knee_rad: et_release_knee_rad.unwrap_or(d.et.release_knee_rad),
+            heel_lever_m: et_heel_lever_m.unwrap_or(d.et.heel_lever_m),
+            heel_lever_angle_rad: et_heel_lever_angle_rad.unwrap_or(d.et.heel_lever_angle_rad),
+        };
+        let inner = CoreConfig {
+            baseline: bl,
+            wa,
+            et,
+            servo_latency_s: servo_latency_s.unwrap_or(d.servo_latency_s),
+        };
+        CoreKnee::new(inner).map_err(param)?;
+        Ok(Self { inner })
+    }
+
+    /// The default geometry with the 5 N/mm baseline spring of the amputee trials.
+    #[staticmethod]
+    fn trial_5n_per_mm() -> Self {
+        Self {
+            inner: CoreConfig { baseline: BaselineSpring::trial_5n_per_mm(), ..Default::default() },
+        }
+    }
+
+    /// The configuration as a flat dict of floats (SI, keys as the constructor's).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = &self.inner;
+        let d = PyDict::new(py);
+        d.set_item(
+            "baseline_thigh_point_m",
+            (c.baseline.thigh_point_m[0], c.baseline.thigh_point_m[1]),
+        )?;
+        d.set_item(
+            "baseline_shank_point_m",
+            (c.baseline.shank_point_m[0], c.baseline.shank_point_m[1]),
+        )?;
+        d.set_item("baseline_stiffness_n_per_m", c.baseline.stiffness_n_per_m)?;
+        d.set_item("baseline_free_length_m", c.baseline.free_length_m)?;
+        d.set_item("wa_stiffness_n_per_m", c.wa.stiffness_n_per_m)?;
+        d.set_item("wa_lever_m", c.wa.lever_m)?;
+        d.set_item("et_stiffness_n_per_m", c.et.stiffness_n_per_m)?;
+        d.set_item("et_knee_lever_m", c.et.knee_lever_m)?;
+        d.set_item("et_release_knee_rad", c.et.release_knee_rad)?;
+        d.set_item("et_heel_lever_m", c.et.heel_lever_m)?;
+        d.set_item("et_heel_lever_angle_rad", c.et.heel_lever_angle_rad)?;
+        d.set_item("servo_latency_s", c.servo_latency_s)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("KneeConfig({:?})", self.inner)
+    }
+}
+
+/// The actual state of both locks. `wa_rest_rad` is the WA spring's rest angle (None =
+/// unlocked); `et_lock_knee_rad` / `et_lock_ankle_rad` are the angles at which the ET pawl engaged
+/// (both None = unlocked).
+#[pyclass(name = "LockState", module = "pyankle", frozen)]
+#[derive(Debug, Clone, Copy)]
+pub struct LockState {
+    pub inner: CoreLockState,
+}
+
+#[pymethods]
+impl LockState {
+    #[new]
+    #[pyo3(signature = (*, wa_rest_rad=None, et_lock_knee_rad=None, et_lock_ankle_rad=None))]
+    fn new(
+        wa_rest_rad: Option<f64>,
+        et_lock_knee_rad: Option<f64>,
+        et_lock_ankle_rad: Option<f64>,
+    ) -> PyResult<Self> {
+        let finite = |name: &str, v: f64| {
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(ParameterError::new_err(format!("{name} = {v} rad must be finite")))
+            }
+        };
+        let wa = match wa_rest_rad {
+            Some(r) => WaState::Locked { rest_rad: finite("wa_rest_rad", r)? },
+            None => WaState::Unlocked,
+        };
+        let et = match (et_lock_knee_rad, et_lock_ankle_rad) {
+            (Some(k), Some(a)) => EtState::Locked {
+                knee_rad: finite("et_lock_knee_rad", k)?,
+                ankle_rad: finite("et_lock_ankle_rad", a)?,
+            },
+            (None, None) => EtState::Unlocked,
+            _ => {
+                return Err(ParameterError::new_err(
+                    "et_lock_knee_rad and et_lock_ankle_rad must be given together (the ET lock point)",
+                ));
+            }
+        };
+        Ok(Self { inner: CoreLockState { wa, et } })
+    }
+    /// Whether the WA ratchet is locked.
+    #[getter]
+    fn wa_locked(&self) -> bool {
+        matches!(self.inner.wa, WaState::Locked { .. })
+    }
+    /// WA rest angle, rad (None when unlocked).
+    #[getter]
+    fn wa_rest_rad(&self) -> Option<f64> {
+        match self.inner.wa {
+            WaState::Locked { rest_rad } => Some(rest_rad),
+            WaState::Unlocked => None,
+        }
+    }
+    /// Whether the ET pawl is locked.
+    #[getter]
+    fn et_locked(&self) -> bool {
+        matches!(self.inner.et, EtState::Locked { .. })
+    }
+    /// Knee angle at ET engagement, rad (None when unlocked).
+    #[getter]
+    fn et_lock_knee_rad(&self) -> Option<f64> {
+        match self.inner.et {
+            EtState::Locked { knee_rad, .. } => Some(knee_rad),
+            EtState::Unlocked => None,
+        }
+    }
+    /// Ankle angle at ET engagement, rad (None when unlocked).
+    #[getter]
+    fn et_lock_ankle_rad(&self) -> Option<f64> {
+        match self.inner.et {
+            EtState::Locked { ankle_rad, .. } => Some(ankle_rad),
+            EtState::Unlocked => None,
+        }
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "LockState(wa_rest_rad={:?}, et_lock_knee_rad={:?}, et_lock_ankle_rad={:?})",
+            self.wa_rest_rad(),
+            self.et_lock_knee_rad(),
+            self.et_lock_ankle_rad()
+        )
+    }
+}
+
+/// Both lock models (WA ratchet, ET pawl) behind servos with latency, stepped in time.
+#[pyclass(name = "KneeLocks", module = "pyankle")]
+#[derive(Debug, Clone)]
+pub struct KneeLocks {
+    inner: CoreLocks,
+}
+
+#[pymethods]
+impl KneeLocks {
+    /// Advances to `t_s` (s) with the lock commands and the knee / ankle angles (rad); returns
+    /// the actual lock state (which lags the command by the servo latency).
+    fn step(
+        &mut self,
+        t_s: f64,
+        wa_lock: bool,
+        et_lock: bool,
+        knee_angle_rad: f64,
+        ankle_angle_rad: f64,
+    ) -> LockState {
+        let (s, _) = self.inner.step(t_s, wa_lock, et_lock, knee_angle_rad, ankle_angle_rad);
+        LockState { inner: s }
+    }
+    /// The actual state.
+    #[getter]
+    fn state(&self) -> LockState {
+        LockState { inner: self.inner.state() }
+    }
+}
+
+/// The passive knee: Eq. 5 `T_k = T_WA + T_BL + T_ET` for any lock state, and the ET cable's
+/// ankle torque. Torques N·m (knee extension-promoting positive, ankle dorsiflexion-positive),
+/// angles rad (knee flexion, ankle dorsiflexion positive).
+#[pyclass(name = "Knee", module = "pyankle", frozen)]
+#[derive(Debug, Clone)]
+pub struct Knee {
+    pub inner: CoreKnee,
+}
+
+#[pymethods]
+impl Knee {
+    #[new]
+    #[pyo3(signature = (config=None))]
+    fn new(config: Option<&KneeConfig>) -> PyResult<Self> {
+        let c = config.map_or_else(CoreConfig::default, |c| c.inner);
+        CoreKnee::new(c).map(|inner| Self { inner }).map_err(param)
+    }
+
+    /// The parameters.
+    #[getter]
+    fn config(&self) -> KneeConfig {
+        KneeConfig { inner: *self.inner.config() }
+    }
+
+    /// Eq. 5 term by term at `knee_angle_rad`, `ankle_angle_rad` (floats, or 1-D arrays of one
+    /// length; a float is broadcast) with `locks` (None = both open). Returns a dict of floats or
+    /// arrays: total_nm, wa_nm, bl_nm, et_nm, ankle_et_nm (N·m), cable_force_n (N),
+    /// wa_energy_j, bl_energy_j, cable_energy_j (J).
+    #[pyo3(signature = (knee_angle_rad, ankle_angle_rad, locks=None))]
+    fn torque<'py>(
+        &self,
+        py: Python<'py>,
+        knee_angle_rad: &Bound<'py, PyAny>,
+        ankle_angle_rad: &Bound<'py, PyAny>,
+        locks: Option<&LockState>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (k, ks) = floats(knee_angle_rad, "knee_angle_rad")?;
+        let (a, as_) = floats(ankle_angle_rad, "ankle_angle_rad")?;
+        let n = k.len().max(a.len());
+        if (k.len() != n && k.len() != 1) || (a.len() != n && a.len() != 1) {
+            return Err(ParameterError::new_err(format!(
+                "knee_angle_rad has {} values and ankle_angle_rad {}: they must have one length (or be floats)",
+                k.len(),
+                a.len()
+            )));
+        }
+        let ls = locks.map_or_else(CoreLockState::default, |l| l.inner);
+        let mut cols: [Vec<f64>; 9] = Default::default();
+        for i in 0..n {
+            let t = self.inner.torque(k[i.min(k.len() - 1)], a[i.min(a.len() - 1)], &ls);
+            for (c, v) in cols.iter_mut().zip([
+                t.total_nm,
+                t.wa_nm,
+                t.bl_nm,
+                t.et_nm,
+                t.ankle_et_nm,
+                t.cable_force_n,
+                t.wa_energy_j,
+                t.bl_energy_j,
+                t.cable_energy_j,
+            ]) {
+                c.push(v);
+            }
+        }
+        let names = [
+            "total_nm",
+            "wa_nm",
+            "bl_nm",
+            "et_nm",
+            "ankle_et_nm",
+            "cable_force_n",
+            "wa_energy_j",
+            "bl_energy_j",
+            "cable_energy_j",
+        ];
+        let d = PyDict::new(py);
+        for (name, c) in names.iter().zip(cols) {
+            if ks && as_ {
+                d.set_item(name, c[0])?;
+            } else {
+                d.set_item(name, readonly_vec(py, c))?;
+            }
+        }
+        Ok(d)
+    }
+
+    /// Fresh, unlocked lock models with this knee's servo latency and ET release angle.
+    fn locks(&self) -> KneeLocks {
+        KneeLocks { inner: self.inner.locks() }
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Knee({:?})", self.inner.config())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Insoles
+
+/// A 64-channel pressure insole: sensor layout (`x_m` along the foot from the heel, `y_m` across
+/// it, m; default 16 × 4 over a 0.24 m foot) and per-channel calibration
+/// `f_i = max(0, gain_i · (raw_i − offset_i))` (gain in N per raw unit; default identity).
+#[pyclass(name = "Insole", module = "pyankle", frozen)]
+#[derive(Debug, Clone)]
+pub struct Insole {
+    pub inner: CoreInsole,
+}
+
+#[pymethods]
+impl Insole {
+    /// `layout` = (x_m, y_m), two sequences of 64; `calibration` = (offset, gain_n_per_unit), two
+    /// sequences of 64. None = the defaults.
+    #[new]
+    #[pyo3(signature = (layout=None, calibration=None))]
+    fn new(
+        layout: Option<(
+            PyArrayLike1<'_, f64, AllowTypeChange>,
+            PyArrayLike1<'_, f64, AllowTypeChange>,
+        )>,
+        calibration: Option<(
+            PyArrayLike1<'_, f64, AllowTypeChange>,
+            PyArrayLike1<'_, f64, AllowTypeChange>,
+        )>,
+    ) -> PyResult<Self> {
+        let l = match layout {
+            Some((x, y)) => {
+                InsoleLayout::new(&x.as_array().to_vec(), &y.as_array().to_vec()).map_err(param)?
+            }
+            None => InsoleLayout::default(),
+        };
+        let c = match calibration {
+            Some((o, g)) => InsoleCalibration::new(&o.as_array().to_vec(), &g.as_array().to_vec())
+                .map_err(param)?,
+            None => InsoleCalibration::default(),
+        };
+        Ok(Self { inner: CoreInsole::new(l, c) })
+    }
+    /// Sensor positions along the foot, m.
+    #[getter]
+    fn x_m<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.layout.x_m().to_vec())
+    }
+    /// Sensor positions across the foot, m.
+    #[getter]
+    fn y_m<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.layout.y_m().to_vec())
+    }
+    /// Calibration offsets, raw units.
+    #[getter]
+    fn offset<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.calibration.offset().to_vec())
+    }
+    /// Calibration gains, N per raw unit.
+    #[getter]
+    fn gain_n_per_unit<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.calibration.gain_n_per_unit().to_vec())
+    }
+    /// The CoPs the insole can report along the foot, (min, max) m.
+    #[getter]
+    fn cop_range_m(&self) -> (f64, f64) {
+        self.inner.layout.cop_range_m()
+    }
+
+    /// Vertical force (N) and CoP along the foot from the heel (m; NaN when unloaded) from raw
+    /// channels: a (64,) array gives two floats, an (n, 64) array two (n,) arrays. A non-finite
+    /// channel raises SensorError.
+    fn force_and_cop<'py>(
+        &self,
+        py: Python<'py>,
+        channels: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Py<PyAny>> {
+        let a = channels.as_array();
+        let shape = a.shape().to_vec();
+        let v: Vec<f64> = a.iter().copied().collect();
+        let read = |raw: &[f64]| -> PyResult<(f64, f64)> {
+            let ch = channels_from(raw, "channels")?;
+            let l =
+                self.inner.force_and_cop(&ch).map_err(|e| SensorError::new_err(e.to_string()))?;
+            Ok((l.force_n, l.cop.map_or(f64::NAN, |c| c.x_m)))
+        };
+        match shape.as_slice() {
+            [CHANNELS] => Ok(read(&v)?.into_pyobject(py)?.into_any().unbind()),
+            [_, CHANNELS] => {
+                let (mut f, mut c) = (Vec::new(), Vec::new());
+                for row in v.chunks(CHANNELS) {
+                    let (fi, ci) = read(row)?;
+                    f.push(fi);
+                    c.push(ci);
+                }
+                Ok((readonly_vec(py, f), readonly_vec(py, c))
+                    .into_pyobject(py)?
+                    .into_any()
+                    .unbind())
+            }
+            _ => Err(ParameterError::new_err(format!(
+                "channels has shape {shape:?}; (64,) or (n, 64) is required"
+            ))),
+        }
+    }
+
+    /// Raw channels (64,) that read back as `force_n` (N) at `cop_m` (m from the heel; within
+    /// `cop_range_m`), spread along the foot with a Gaussian of `sigma_m`: the simulator's inverse.
+    #[pyo3(signature = (force_n, cop_m, sigma_m=0.03))]
+    fn synthesize<'py>(
+        &self,
+        py: Python<'py>,
+        force_n: f64,
+        cop_m: f64,
+        sigma_m: f64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut out = [0.0; CHANNELS];
+        self.inner.synthesize_with_spread(force_n, cop_m, sigma_m, &mut out).map_err(param)?;
+        Ok(readonly_vec(py, out.to_vec()))
+    }
+
+    fn __repr__(&self) -> String {
+        let (lo, hi) = self.inner.layout.cop_range_m();
+        format!("Insole(64 channels, CoP span {lo}…{hi} m)")
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Gait-state machine
+
+const TUNABLE_KEYS: [&str; 7] = [
+    "contact_on_n",
+    "contact_off_n",
+    "debounce_s",
+    "cop_threshold_m",
+    "et_release_knee_rad",
+    "max_state_s",
+    "dropout_grace_s",
+];
+
+fn tunables_from(base: Tunables, d: Option<&Bound<'_, PyDict>>) -> PyResult<Tunables> {
+    let mut t = base;
+    let Some(d) = d else { return Ok(t) };
+    for (k, v) in d.iter() {
+        let key: String = k.extract()?;
+        let f = || -> PyResult<f64> {
+            v.extract::<f64>()
+                .map_err(|_| ParameterError::new_err(format!("tunables[{key:?}] must be a float")))
+        };
+        match key.as_str() {
+            "contact_on_n" => t.contact.on_n = f()?,
+            "contact_off_n" => t.contact.off_n = f()?,
+            "debounce_s" => t.contact.debounce_s = f()?,
+            "cop_threshold_m" => t.cop_threshold_m = f()?,
+            "et_release_knee_rad" => t.et_release_knee_rad = f()?,
+            "dropout_grace_s" => t.dropout_grace_s = f()?,
+            "max_state_s" => {
+                t.max_state_s = v.extract::<[f64; 4]>().map_err(|_| {
+                    ParameterError::new_err(
+                        "tunables[\"max_state_s\"] must be 4 floats (SW, ES, MS, LS), s",
+                    )
+                })?
+            }
+            other => {
+                return Err(ParameterError::new_err(format!(
+                    "unknown tunable {other:?}; known: {}",
+                    TUNABLE_KEYS.join(", ")
+                )));
+            }
+        }
+    }
+    t.validate().map_err(param)?;
+    Ok(t)
+}
+
+fn tunables_dict<'py>(py: Python<'py>, t: &Tunables) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("contact_on_n", t.contact.on_n)?;
+    d.set_item("contact_off_n", t.contact.off_n)?;
+    d.set_item("debounce_s", t.contact.debounce_s)?;
+    d.set_item("cop_threshold_m", t.cop_threshold_m)?;
+    d.set_item("et_release_knee_rad", t.et_release_knee_rad)?;
+    d.set_item("max_state_s", t.max_state_s.to_vec())?;
+    d.set_item("dropout_grace_s", t.dropout_grace_s)?;
+    Ok(d)
+}
+
+fn foot_input(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<FootInput> {
+    if let Ok((f, c)) = obj.extract::<(f64, f64)>() {
+        return Ok(FootInput::Load { force_n: f, cop_m: c });
+    }
+    let a: PyArrayLike1<'_, f64, AllowTypeChange> = obj.extract().map_err(|_| {
+        ParameterError::new_err(format!(
+            "{name} must be 64 insole channels or a (force_n, cop_m) pair"
+        ))
+    })?;
+    let v: Vec<f64> = a.as_array().iter().copied().collect();
+    if v.len() == 2 {
+        return Ok(FootInput::Load { force_n: v[0], cop_m: v[1] });
+    }
+    Ok(FootInput::Channels(channels_from(&v, name)?))
+}
+
+fn fallback_name(r: FallbackReason) -> &'static str {
+    match r {
+        FallbackReason::Startup => "startup",
+        FallbackReason::Timeout => "timeout",
+        FallbackReason::ImpossibleSequence => "impossible_sequence",
+        FallbackReason::SensorDropout => "sensor_dropout",
+        FallbackReason::ClockFault => "clock_fault",
+    }
+}
+
+/// The result of one `GaitStateMachine.step`.
+#[pyclass(name = "GaitStep", module = "pyankle", frozen)]
+#[derive(Debug, Clone, Copy)]
+pub struct GaitStep {
+    out: Output,
+}
+
+#[pymethods]
+impl GaitStep {
+    /// "SW", "ES", "MS", "LS" or "FB" (the fallback).
+    #[getter]
+    fn state(&self) -> &'static str {
+        self.out.state.short_name()
+    }
+    /// Why the machine is in the fallback: "startup", "timeout", "impossible_sequence",
+    /// "sensor_dropout", "clock_fault"; None outside it.
+    #[getter]
+    fn fallback(&self) -> Option<&'static str> {
+        self.out.fallback.map(fallback_name)
+    }
+    /// WA lock command.
+    #[getter]
+    fn wa_lock(&self) -> bool {
+        self.out.commands.wa_lock
+    }
+    /// ET lock command.
+    #[getter]
+    fn et_lock(&self) -> bool {
+        self.out.commands.et_lock
+    }
+    /// Names of this step's events (e.g. "heel_strike", "cop_threshold").
+    #[getter]
+    fn events<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        PyList::new(py, self.out.events.names())
+    }
+    /// The events as a bit set (bit i = `GaitStateMachine.EVENT_NAMES[i]`).
+    #[getter]
+    fn event_bits(&self) -> u32 {
+        self.out.events.0
+    }
+    /// Time in the current state, s.
+    #[getter]
+    fn time_in_state_s(&self) -> f64 {
+        self.out.time_in_state_s
+    }
+    /// Prosthesis foot (force_n N, cop_m m or NaN, contact, valid).
+    #[getter]
+    fn prosthesis(&self) -> (f64, f64, bool, bool) {
+        let f = self.out.prosthesis;
+        (f.force_n, f.cop_m.unwrap_or(f64::NAN), f.contact, f.valid)
+    }
+    /// Sound foot (force_n N, cop_m m or NaN, contact, valid).
+    #[getter]
+    fn sound(&self) -> (f64, f64, bool, bool) {
+        let f = self.out.sound;
+        (f.force_n, f.cop_m.unwrap_or(f64::NAN), f.contact, f.valid)
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "GaitStep(state={:?}, wa_lock={}, et_lock={}, events={:?})",
+            self.state(),
+            self.wa_lock(),
+            self.et_lock(),
+            self.out.events.names().collect::<Vec<_>>()
+        )
+    }
+}
+
+/// The insole-driven gait-state machine (SW / ES / MS / LS, the Fig. 17 lock schedule, guards and
+/// a stance-safe fallback). `prosthesis_side` "left" or "right"; insoles for raw channels;
+/// `tunables` a dict with any of contact_on_n, contact_off_n (N), debounce_s (s),
+/// cop_threshold_m (m), et_release_knee_rad (rad), max_state_s (4 floats, s),
+/// dropout_grace_s (s).
+#[pyclass(name = "GaitStateMachine", module = "pyankle")]
+#[derive(Debug, Clone)]
+pub struct GaitStateMachine {
+    inner: CoreMachine,
+}
+
+#[pymethods]
+impl GaitStateMachine {
+    /// Event names in bit order.
+    #[classattr]
+    const EVENT_NAMES: [&'static str; 13] = EVENT_NAMES;
+
+    #[new]
+    #[pyo3(signature = (*, prosthesis_side="right", left_insole=None, right_insole=None, tunables=None))]
+    fn new(
+        prosthesis_side: &str,
+        left_insole: Option<&Insole>,
+        right_insole: Option<&Insole>,
+        tunables: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let side = match prosthesis_side {
+            "left" => Side::Left,
+            "right" => Side::Right,
+            s => {
+                return Err(ParameterError::new_err(format!(
+                    "prosthesis_side = {s:?}; must be \"left\" or \"right\""
+                )));
+            }
+        };
+        let cfg = GaitConfig {
+            prosthesis_side: side,
+            left_insole: left_insole.map_or_else(CoreInsole::default, |i| i.inner),
+            right_insole: right_insole.map_or_else(CoreInsole::default, |i| i.inner),
+            tunables: tunables_from(Tunables::default(), tunables)?,
+        };
+        CoreMachine::new(cfg).map(|inner| Self { inner }).map_err(param)
+    }
+
+    /// Advances to `t_s` (s). `left`, `right`: 64 raw channels, or a (force_n, cop_m) pair (N, m;
+    /// cop NaN when unknown). `knee_angle_rad`: the prosthesis knee angle.
+    fn step(
+        &mut self,
+        t_s: f64,
+        left: &Bound<'_, PyAny>,
+        right: &Bound<'_, PyAny>,
+        knee_angle_rad: f64,
+    ) -> PyResult<GaitStep> {
+        let inputs = GaitInputs {
+            left: foot_input(left, "left")?,
+            right: foot_input(right, "right")?,
+            knee_angle_rad,
+        };
+        Ok(GaitStep { out: self.inner.step(t_s, &inputs) })
+    }
+
+    /// Replaces some thresholds (validated; they apply from the next step).
+    fn set_tunables(&mut self, tunables: &Bound<'_, PyDict>) -> PyResult<()> {
+        let t = tunables_from(self.inner.tunables(), Some(tunables))?;
+        self.inner.set_tunables(t).map_err(param)
+    }
+
+    /// The thresholds in use.
+    #[getter]
+    fn tunables<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        tunables_dict(py, &self.inner.tunables())
+    }
+
+    /// The current state ("SW", "ES", "MS", "LS", "FB").
+    #[getter]
+    fn state(&self) -> &'static str {
+        self.inner.state().short_name()
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Energy transfer
+
+/// Energy transfer over one stride (the second of a two-stride replay). Arrays per sample; work
+/// and energy in J, power in W, torque in N·m, force in N. `*_reference_*` are the gait's own
+/// values; the ankle actuator is direct drive.
+#[pyclass(name = "EnergyTransfer", module = "pyankle", frozen)]
+#[derive(Debug, Clone)]
+pub struct EnergyTransfer {
+    inner: energy::EnergyTransfer,
+}
+
+fn bools<'py>(py: Python<'py>, v: &[bool]) -> Bound<'py, PyArray1<bool>> {
+    crate::util::readonly_bool(py, v)
+}
+
+#[pymethods]
+impl EnergyTransfer {
+    /// Time from heel strike, s.
+    #[getter]
+    fn time_s<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.time_s.clone())
+    }
+    /// Gait percentage.
+    #[getter]
+    fn gait_pct<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.gait_pct.clone())
+    }
+    /// Reference knee torque, N·m.
+    #[getter]
+    fn knee_torque_reference_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.knee_torque_reference_nm.clone())
+    }
+    /// Eq. 5 knee torque, N·m.
+    #[getter]
+    fn knee_torque_model_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.knee_torque_model_nm.clone())
+    }
+    /// WA term, N·m.
+    #[getter]
+    fn wa_torque_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.wa_torque_nm.clone())
+    }
+    /// BL term, N·m.
+    #[getter]
+    fn bl_torque_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.bl_torque_nm.clone())
+    }
+    /// ET term, N·m.
+    #[getter]
+    fn et_torque_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.et_torque_nm.clone())
+    }
+    /// Cable tension, N.
+    #[getter]
+    fn cable_force_n<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.cable_force_n.clone())
+    }
+    /// Ankle torque of the cable, N·m (≤ 0).
+    #[getter]
+    fn ankle_et_torque_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.ankle_et_torque_nm.clone())
+    }
+    /// Reference ankle torque (= actuator torque without ET), N·m.
+    #[getter]
+    fn ankle_torque_reference_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.ankle_torque_reference_nm.clone())
+    }
+    /// Actuator torque with ET, N·m.
+    #[getter]
+    fn ankle_actuator_torque_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.ankle_actuator_torque_nm.clone())
+    }
+    /// Actuator power without ET, W.
+    #[getter]
+    fn ankle_power_without_et_w<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.ankle_power_without_et_w.clone())
+    }
+    /// Actuator power with ET, W.
+    #[getter]
+    fn ankle_power_with_et_w<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        readonly_vec(py, self.inner.ankle_power_with_et_w.clone())
+    }
+    /// Gait state per sample ("SW", "ES", "MS", "LS", "FB").
+    #[getter]
+    fn state(&self) -> Vec<&'static str> {
+        self.inner.state.iter().map(|s| s.short_name()).collect()
+    }
+    /// WA lock commanded per sample.
+    #[getter]
+    fn wa_command<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        bools(py, &self.inner.wa_command)
+    }
+    /// ET lock commanded per sample.
+    #[getter]
+    fn et_command<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        bools(py, &self.inner.et_command)
+    }
+    /// WA ratchet actually locked per sample.
+    #[getter]
+    fn wa_locked<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        bools(py, &self.inner.wa_locked)
+    }
+    /// ET pawl actually locked per sample.
+    #[getter]
+    fn et_locked<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        bools(py, &self.inner.et_locked)
+    }
+    /// Reference knee work (positive, negative, net), J.
+    #[getter]
+    fn knee_work_reference_j(&self) -> (f64, f64, f64) {
+        let w = self.inner.knee_work_reference_j;
+        (w.positive, w.negative, w.net)
+    }
+    /// Work of the passive knee (Eq. 5 along the reference kinematics) (positive, negative, net), J.
+    #[getter]
+    fn knee_work_model_j(&self) -> (f64, f64, f64) {
+        let w = self.inner.knee_work_model_j;
+        (w.positive, w.negative, w.net)
+    }
+    /// BL spring energy (stored, released) over the stride, J.
+    #[getter]
+    fn bl_energy_j(&self) -> (f64, f64) {
+        (self.inner.bl_stored_j, self.inner.bl_released_j)
+    }
+    /// WA spring energy (stored, released) over the stride, J.
+    #[getter]
+    fn wa_energy_j(&self) -> (f64, f64) {
+        (self.inner.wa_stored_j, self.inner.wa_released_j)
+    }
+    /// Work the knee does on the cable, J.
+    #[getter]
+    fn cable_work_from_knee_j(&self) -> f64 {
+        self.inner.cable_work_from_knee_j
+    }
+    /// Work the cable does on the ankle, J.
+    #[getter]
+    fn cable_work_to_ankle_j(&self) -> f64 {
+        self.inner.cable_work_to_ankle_j
+    }
+    /// Peak cable tension, N.
+    #[getter]
+    fn peak_cable_force_n(&self) -> f64 {
+        self.inner.peak_cable_force_n
+    }
+    /// Samples where the torque-matched tension hit max_force_n.
+    #[getter]
+    fn capped_samples(&self) -> usize {
+        self.inner.capped_samples
+    }
+    /// Ankle actuator positive work per stride (without ET, with ET), J.
+    #[getter]
+    fn ankle_energy_j(&self) -> (f64, f64) {
+        (self.inner.ankle_energy_without_et_j, self.inner.ankle_energy_with_et_j)
+    }
+    /// Ankle actuator peak power (without ET, with ET), W.
+    #[getter]
+    fn ankle_peak_power_w(&self) -> (f64, f64) {
+        (self.inner.ankle_peak_power_without_et_w, self.inner.ankle_peak_power_with_et_w)
+    }
+    /// 1 − E⁺_with / E⁺_without (the paper: ≈ 0.30).
+    #[getter]
+    fn energy_reduction(&self) -> f64 {
+        self.inner.energy_reduction()
+    }
+    /// 1 − P_peak,with / P_peak,without (the paper: ≈ 0.25).
+    #[getter]
+    fn peak_power_reduction(&self) -> f64 {
+        self.inner.peak_power_reduction()
+    }
+    /// "measured" or "winter2009_by_stance_fraction": the CoP that drove the schedule.
+    #[getter]
+    fn cop_source(&self) -> &'static str {
+        match self.inner.cop_source {
+            energy::CopSource::Measured => "measured",
+            energy::CopSource::Winter2009ByStanceFraction => "winter2009_by_stance_fraction",
+        }
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "EnergyTransfer(ankle energy {:.2} → {:.2} J, peak power {:.1} → {:.1} W, peak cable force {:.0} N)",
+            self.inner.ankle_energy_without_et_j,
+            self.inner.ankle_energy_with_et_j,
+            self.inner.ankle_peak_power_without_et_w,
+            self.inner.ankle_peak_power_with_et_w,
+            self.inner.peak_cable_force_n
+        )
+    }
+}
+
+/// Energy transfer over a stride of `gait` (scaled to a mass, N·m) with `knee` (None = default),
+/// the locks scheduled by the gait-state machine. `et_model` "torque_matched" (the paper's:
+/// the tension that makes Eq. 5 equal the reference knee torque, capped at `max_force_n` N) or
+/// "stiff_cable" (the cable stretched by the reference kinematics). GIL released.
+#[pyfunction]
+#[pyo3(signature = (gait, knee=None, *, samples_per_stride=1000, et_model="torque_matched", max_force_n=1500.0, tunables=None))]
+fn energy_transfer(
+    py: Python<'_>,
+    gait: &GaitCycle,
+    knee: Option<&Knee>,
+    samples_per_stride: usize,
+    et_model: &str,
+    max_force_n: f64,
+    tunables: Option<&Bound<'_, PyDict>>,
+) -> PyResult<EnergyTransfer> {
+    let model = match et_model {
+        "torque_matched" => EtModel::TorqueMatched { max_force_n },
+        "stiff_cable" => EtModel::StiffCable,
+        s => {
+            return Err(ParameterError::new_err(format!(
+                "et_model = {s:?}; must be \"torque_matched\" or \"stiff_cable\""
+            )));
+        }
+    };
+    let opts = EnergyOptions {
+        samples_per_stride,
+        et_model: model,
+        tunables: tunables_from(Tunables::default(), tunables)?,
+    };
+    let k = knee.map_or_else(CoreKnee::default, |k| k.inner);
+    let g = &gait.inner;
+    py.detach(|| energy::energy_transfer(g, &k, &opts))
+        .map(|inner| EnergyTransfer { inner })
+        .map_err(|e| match e {
+            EnergyError::NotScaled
+            | EnergyError::NoGrf { .. }
+            | EnergyError::NoToeOff { .. }
+            | EnergyError::Gait(_) => GaitDataError::new_err(e.to_string()),
+            _ => ParameterError::new_err(e.to_string()),
+        })
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("SensorError", py.get_type::<SensorError>())?;
+    m.add_class::<KneeConfig>()?;
+    m.add_class::<LockState>()?;
+    m.add_class::<KneeLocks>()?;
+    m.add_class::<Knee>()?;
+    m.add_class::<Insole>()?;
+    m.add_class::<GaitStep>()?;
+    m.add_class::<GaitStateMachine>()?;
+    m.add_class::<EnergyTransfer>()?;
+    m.add_function(wrap_pyfunction!(energy_transfer, m)?)?;
+    Ok(())
+}
