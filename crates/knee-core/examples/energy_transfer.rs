@@ -47,6 +47,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 r.ankle_peak_power_with_et_w,
                 -100.0 * r.peak_power_reduction()
             );
+            if let Some(m) = &r.maccepa {
+                println!(
+                    "MACCEPA (P = {:.0} mm): E+ {:.2} → {:.2} J ({:+.1} %), peak power {:.1} → {:.1} W ({:+.1} %), unreachable {} / {}",
+                    1000.0 * m.pretension_m,
+                    m.energy_without_et_j,
+                    m.energy_with_et_j,
+                    -100.0 * m.energy_reduction(),
+                    m.peak_power_without_et_w,
+                    m.peak_power_with_et_w,
+                    -100.0 * m.peak_power_reduction(),
+                    m.unreachable_without_et,
+                    m.unreachable_with_et
+                );
+            }
             let first = |v: &[bool]| v.iter().position(|&b| b).map(|i| r.gait_pct[i]);
             let last = |v: &[bool]| v.iter().rposition(|&b| b).map(|i| r.gait_pct[i]);
             println!(

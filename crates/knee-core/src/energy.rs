@@ -32,12 +32,44 @@
 //! ankle actuator": the direct-drive actuator supplies `T_act = T_ref − T_a,ET`, with power
 //! `P = T_act θ̇_a`. The actuator **energy** is its positive work per stride `E⁺ = ∫ max(P, 0) dt`
 //! (a motor without regeneration; the paper's "total consumption of 22 J per step"), and the
-//! **peak power** is `max P`. (The MACCEPA ankle of `ankle-core` is not used here yet: the series
-//! spring changes the motor's velocity, not the joint torque the cable relieves.)
+//! **peak power** is `max |P|` (what the motor must be sized for; Eq. 4's objective).
+//!
+//! **MACCEPA ankle** (when [`EnergyOptions::maccepa`] is set; default: `Maccepa::cyberlegs_alpha()`
+//! at 7 mm pretension, the paper's design): the actuator now tracks `T_act` through its series
+//! spring with the method of `ankle_core::maccepa` (§2.1.1, Eq. 4): `α = T⁻¹(T_act, P)` on the
+//! rising branch (saturated at `±α*` where out of reach, counted), `α̇` from the periodic spline
+//! of `α` over time, motor power `T (θ̇ + α̇)`. With ET off, its figures equal
+//! `Maccepa::stride` on the same samples (tested).
 //!
 //! **CoP when the gait has none** (Winter 1991 has GRF but no CoP): the CoP of Winter 2009's real
 //! stride, mapped by stance fraction (`s = pct / toe_off_pct`, CoP_2009 at `s × 60.87 %`). The
 //! report says which CoP was used ([`CopSource`]).
+//!
+//! # Paper comparison (Winter 1991, 80 kg, 1 stride/s, 1000 samples, default knee)
+//! `cargo run -p knee-core --example energy_transfer`:
+//!
+//! | quantity | paper | torque-matched (default) | stiff cable |
+//! |---|---|---|---|
+//! | knee net work per stride | "around 13 J" dissipated | reference −13.09 J; passive knee −14.31 J | passive knee −13.52 J |
+//! | direct-drive ankle energy E⁺ | 22 J → 15 J (−30 %) | 27.59 → 19.55 J (−29.2 %) | 27.59 → 18.40 J (−33.3 %) |
+//! | direct-drive peak power | −25 % | 308.7 → 258.1 W (−16.4 %) | 308.7 → 238.7 W (−22.7 %) |
+//! | peak cable force | ≈ 650 N expected | 1500 N (the cap, 9 samples) | 901 N |
+//! | MACCEPA (7 mm) E⁺ | – | 19.64 → 19.29 J (−1.8 %) | 19.64 → 14.13 J (−28.1 %) |
+//! | MACCEPA (7 mm) peak power | – | 198 → 9621 W | 198 → 2288 W |
+//!
+//! Why the figures differ from the paper's: the lever lengths, release angle, cable stiffness and
+//! CoP threshold are inferred (the paper publishes none of them), and the CoP of Winter 1991 is
+//! borrowed from Winter 2009. Our direct-drive E⁺ without ET is 27.6 J, not 22 J, because it is the
+//! positive work of the embedded data's spline derivative (the same data give the 308.7 W peak,
+//! beside the paper's 304 W); the paper's data version and differentiation are not stated. The
+//! torque-matched tension is large only where the reference needs more extension torque than the
+//! BL spring gives (50–60 % of the stride), and the knee lever's moment arm shrinks towards the
+//! release angle, so the cap is reached there. With the **MACCEPA**, the cable's ankle torque
+//! steps when the pawl engages and releases; a series-elastic actuator can follow a torque step
+//! only by an instantaneous lever motion, so its peak power with ET is set by that step (and grows
+//! with the sampling density): these peaks say that ET must release with the cable slack for a
+//! MACCEPA ankle, not that the motor needs kilowatts. Nothing here is tuned to hit the paper's
+//! numbers.
 //!
 //! Work and energy integrals use the gait's periodic trapezoidal weights
 //! ([`GaitCycle::work_of`]); spring energy "stored" and "released" sum the positive and negative
@@ -48,6 +80,8 @@ use crate::locks::{EtState, WaState};
 use crate::state_machine::{
     FootInput, GaitConfig, GaitInputs, GaitState, GaitStateMachine, Tunables, TunablesError,
 };
+use ankle_core::interp::{InterpError, PeriodicSpline};
+use ankle_core::maccepa::{Maccepa, MaccepaAt, PretensionError};
 use ankle_core::{GaitCycle, GaitError, Work};
 
 /// How the cable tension is found (module docs).
@@ -77,6 +111,9 @@ pub struct EnergyOptions {
     pub et_model: EtModel,
     /// State-machine thresholds (default: [`Tunables::default`]).
     pub tunables: Tunables,
+    /// The MACCEPA ankle and its pretension in m, or `None` for the direct drive only (default:
+    /// `Some((Maccepa::cyberlegs_alpha(), 0.007))`).
+    pub maccepa: Option<(Maccepa, f64)>,
 }
 
 impl Default for EnergyOptions {
@@ -85,8 +122,32 @@ impl Default for EnergyOptions {
             samples_per_stride: 1000,
             et_model: EtModel::default(),
             tunables: Tunables::default(),
+            maccepa: Some((Maccepa::cyberlegs_alpha(), 0.007)),
         }
     }
+}
+
+/// The MACCEPA ankle's figures with and without ET (module docs). W, J.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MaccepaFigures {
+    /// Pretension, m.
+    pub pretension_m: f64,
+    /// Motor power without ET, W.
+    pub power_without_et_w: Vec<f64>,
+    /// Motor power with ET, W.
+    pub power_with_et_w: Vec<f64>,
+    /// Positive motor work per stride without ET, J.
+    pub energy_without_et_j: f64,
+    /// Positive motor work per stride with ET, J.
+    pub energy_with_et_j: f64,
+    /// `max |P|` without ET, W.
+    pub peak_power_without_et_w: f64,
+    /// `max |P|` with ET, W.
+    pub peak_power_with_et_w: f64,
+    /// Samples beyond the actuator's reach without ET.
+    pub unreachable_without_et: usize,
+    /// Samples beyond the actuator's reach with ET.
+    pub unreachable_with_et: usize,
 }
 
 /// Which centre of pressure drove the CoP threshold.
@@ -123,6 +184,12 @@ pub enum EnergyError {
     /// Resampling failed.
     #[error("energy transfer: {0}")]
     Gait(#[from] GaitError),
+    /// The MACCEPA pretension is out of range.
+    #[error("energy transfer: {0}")]
+    Pretension(#[from] PretensionError),
+    /// The MACCEPA lever-angle spline could not be built (a non-finite torque).
+    #[error("energy transfer, MACCEPA lever angle: {0}")]
+    Interp(#[from] InterpError),
     /// The state machine never reached a clean stance in the replay.
     #[error(
         "energy transfer: the state machine found no clean prosthesis stance in the replay (state at the end: {state:?}); check the contact thresholds against the gait's GRF"
@@ -197,6 +264,8 @@ pub struct EnergyTransfer {
     pub ankle_peak_power_without_et_w: f64,
     /// Actuator peak power with ET, W.
     pub ankle_peak_power_with_et_w: f64,
+    /// The MACCEPA ankle's figures (when requested).
+    pub maccepa: Option<MaccepaFigures>,
     /// The CoP that drove the schedule.
     pub cop_source: CopSource,
 }
@@ -209,6 +278,17 @@ impl EnergyTransfer {
     /// `1 − P_peak,with / P_peak,without` (the paper's ≈ 25 %).
     pub fn peak_power_reduction(&self) -> f64 {
         1.0 - self.ankle_peak_power_with_et_w / self.ankle_peak_power_without_et_w
+    }
+}
+
+impl MaccepaFigures {
+    /// `1 − E⁺_with / E⁺_without` for the MACCEPA motor.
+    pub fn energy_reduction(&self) -> f64 {
+        1.0 - self.energy_with_et_j / self.energy_without_et_j
+    }
+    /// `1 − P_peak,with / P_peak,without` for the MACCEPA motor.
+    pub fn peak_power_reduction(&self) -> f64 {
+        1.0 - self.peak_power_with_et_w / self.peak_power_without_et_w
     }
 }
 
@@ -309,6 +389,7 @@ pub fn energy_transfer(
         ankle_energy_with_et_j: 0.0,
         ankle_peak_power_without_et_w: 0.0,
         ankle_peak_power_with_et_w: 0.0,
+        maccepa: None,
         cop_source,
     };
     let mut u_bl = Vec::with_capacity(n);
@@ -382,10 +463,60 @@ pub fn energy_transfer(
     (r.wa_stored_j, r.wa_released_j) = stored_released(&u_wa);
     r.ankle_energy_without_et_j = g.work_of(&r.ankle_power_without_et_w).positive;
     r.ankle_energy_with_et_j = g.work_of(&r.ankle_power_with_et_w).positive;
-    let peak = |p: &[f64]| p.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    r.ankle_peak_power_without_et_w = peak(&r.ankle_power_without_et_w);
-    r.ankle_peak_power_with_et_w = peak(&r.ankle_power_with_et_w);
+    r.ankle_peak_power_without_et_w = peak_abs(&r.ankle_power_without_et_w);
+    r.ankle_peak_power_with_et_w = peak_abs(&r.ankle_power_with_et_w);
+    if let Some((m, p)) = opts.maccepa {
+        let at = m.at(p)?;
+        let (w0, u0) =
+            maccepa_power(&at, &r.time_s, g.stride_s(), av, &r.ankle_torque_reference_nm)?;
+        let (w1, u1) =
+            maccepa_power(&at, &r.time_s, g.stride_s(), av, &r.ankle_actuator_torque_nm)?;
+        r.maccepa = Some(MaccepaFigures {
+            pretension_m: p,
+            energy_without_et_j: g.work_of(&w0).positive,
+            energy_with_et_j: g.work_of(&w1).positive,
+            peak_power_without_et_w: peak_abs(&w0),
+            peak_power_with_et_w: peak_abs(&w1),
+            power_without_et_w: w0,
+            power_with_et_w: w1,
+            unreachable_without_et: u0,
+            unreachable_with_et: u1,
+        });
+    }
     Ok(r)
+}
+
+fn peak_abs(p: &[f64]) -> f64 {
+    p.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
+/// MACCEPA motor power tracking `tau` (the method of `ankle_core::maccepa::stride`, on arrays):
+/// returns the power per sample and the number of unreachable samples.
+fn maccepa_power(
+    at: &MaccepaAt,
+    time_s: &[f64],
+    stride_s: f64,
+    theta_dot: &[f64],
+    tau: &[f64],
+) -> Result<(Vec<f64>, usize), EnergyError> {
+    let n = tau.len();
+    let mut alpha = Vec::with_capacity(n);
+    let mut reach = Vec::with_capacity(n);
+    for &t in tau {
+        let (a, ok) = at.inverse_clipped(t);
+        alpha.push(a);
+        reach.push(ok);
+    }
+    let spline = PeriodicSpline::new(time_s, &alpha, stride_s)?;
+    let mut power = Vec::with_capacity(n);
+    for i in 0..n {
+        let (_, slope) = spline.eval_with_slope(time_s[i]);
+        // A saturated sample holds α at ±α*: the lever follows the foot.
+        let a_dot = if reach[i] { slope } else { 0.0 };
+        let torque = if reach[i] { tau[i] } else { at.torque(alpha[i]) };
+        power.push(torque * (theta_dot[i] + a_dot));
+    }
+    Ok((power, reach.iter().filter(|r| !**r).count()))
 }
 
 /// Sums of the positive and of the negative changes of a periodic energy series, both ≥ 0.

@@ -136,3 +136,33 @@ fn bad_options_are_refused_with_the_field() {
             .contains("max_force_n = -5")
     );
 }
+
+#[test]
+fn without_et_the_maccepa_figures_are_ankle_cores_stride_analysis() {
+    // The same method on the same 1000 samples, computed by `ankle_core::maccepa::stride`.
+    let t = Tunables { cop_threshold_m: 0.49, ..Default::default() };
+    let opts = EnergyOptions { tunables: t, ..Default::default() };
+    let r = energy_transfer(&gait(), &Knee::default(), &opts).unwrap();
+    let m = r.maccepa.as_ref().unwrap();
+    let s = ankle_core::maccepa::Maccepa::cyberlegs_alpha()
+        .stride(&gait().resampled(1000).unwrap(), 0.007)
+        .unwrap()
+        .summary;
+    assert!(
+        (m.peak_power_without_et_w - s.peak_power_w).abs() < 1e-6 * s.peak_power_w,
+        "{} vs {}",
+        m.peak_power_without_et_w,
+        s.peak_power_w
+    );
+    assert!((m.energy_without_et_j - s.positive_energy_j).abs() < 1e-6 * s.positive_energy_j);
+    assert_eq!(m.energy_with_et_j, m.energy_without_et_j);
+    // And the direct-drive figures are that analysis's too.
+    assert!(
+        (r.ankle_peak_power_without_et_w - s.direct_peak_power_w).abs()
+            < 1e-9 * s.direct_peak_power_w
+    );
+    assert!(
+        (r.ankle_energy_without_et_j - s.direct_positive_energy_j).abs()
+            < 1e-9 * s.direct_positive_energy_j
+    );
+}

@@ -894,6 +894,36 @@ impl EnergyTransfer {
     fn peak_power_reduction(&self) -> f64 {
         self.inner.peak_power_reduction()
     }
+    /// MACCEPA pretension, m (None when the MACCEPA case was not run).
+    #[getter]
+    fn maccepa_pretension_m(&self) -> Option<f64> {
+        self.inner.maccepa.as_ref().map(|m| m.pretension_m)
+    }
+    /// MACCEPA motor positive work per stride (without ET, with ET), J.
+    #[getter]
+    fn maccepa_energy_j(&self) -> Option<(f64, f64)> {
+        self.inner.maccepa.as_ref().map(|m| (m.energy_without_et_j, m.energy_with_et_j))
+    }
+    /// MACCEPA motor peak power max |P| (without ET, with ET), W.
+    #[getter]
+    fn maccepa_peak_power_w(&self) -> Option<(f64, f64)> {
+        self.inner.maccepa.as_ref().map(|m| (m.peak_power_without_et_w, m.peak_power_with_et_w))
+    }
+    /// MACCEPA samples beyond reach (without ET, with ET).
+    #[getter]
+    fn maccepa_unreachable_samples(&self) -> Option<(usize, usize)> {
+        self.inner.maccepa.as_ref().map(|m| (m.unreachable_without_et, m.unreachable_with_et))
+    }
+    /// MACCEPA motor power without ET, W.
+    #[getter]
+    fn maccepa_power_without_et_w<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner.maccepa.as_ref().map(|m| readonly_vec(py, m.power_without_et_w.clone()))
+    }
+    /// MACCEPA motor power with ET, W.
+    #[getter]
+    fn maccepa_power_with_et_w<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner.maccepa.as_ref().map(|m| readonly_vec(py, m.power_with_et_w.clone()))
+    }
     /// "measured" or "winter2009_by_stance_fraction": the CoP that drove the schedule.
     #[getter]
     fn cop_source(&self) -> &'static str {
@@ -917,9 +947,11 @@ impl EnergyTransfer {
 /// Energy transfer over a stride of `gait` (scaled to a mass, N·m) with `knee` (None = default),
 /// the locks scheduled by the gait-state machine. `et_model` "torque_matched" (the paper's:
 /// the tension that makes Eq. 5 equal the reference knee torque, capped at `max_force_n` N) or
-/// "stiff_cable" (the cable stretched by the reference kinematics). GIL released.
+/// "stiff_cable" (the cable stretched by the reference kinematics). The MACCEPA ankle
+/// (CYBERLEGs Alpha geometry) is also analysed at `maccepa_pretension_m` (m; None = direct drive
+/// only). GIL released.
 #[pyfunction]
-#[pyo3(signature = (gait, knee=None, *, samples_per_stride=1000, et_model="torque_matched", max_force_n=1500.0, tunables=None))]
+#[pyo3(signature = (gait, knee=None, *, samples_per_stride=1000, et_model="torque_matched", max_force_n=1500.0, tunables=None, maccepa_pretension_m=Some(0.007)))]
 fn energy_transfer(
     py: Python<'_>,
     gait: &GaitCycle,
@@ -928,6 +960,7 @@ fn energy_transfer(
     et_model: &str,
     max_force_n: f64,
     tunables: Option<&Bound<'_, PyDict>>,
+    maccepa_pretension_m: Option<f64>,
 ) -> PyResult<EnergyTransfer> {
     let model = match et_model {
         "torque_matched" => EtModel::TorqueMatched { max_force_n },
