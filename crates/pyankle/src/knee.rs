@@ -916,7 +916,10 @@ impl EnergyTransfer {
     }
     /// MACCEPA motor power without ET, W.
     #[getter]
-    fn maccepa_power_without_et_w<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+    fn maccepa_power_without_et_w<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> Option<Bound<'py, PyArray1<f64>>> {
         self.inner.maccepa.as_ref().map(|m| readonly_vec(py, m.power_without_et_w.clone()))
     }
     /// MACCEPA motor power with ET, W.
@@ -975,6 +978,7 @@ fn energy_transfer(
         samples_per_stride,
         et_model: model,
         tunables: tunables_from(Tunables::default(), tunables)?,
+        maccepa: maccepa_pretension_m.map(|p| (ankle_core::maccepa::Maccepa::cyberlegs_alpha(), p)),
     };
     let k = knee.map_or_else(CoreKnee::default, |k| k.inner);
     let g = &gait.inner;
