@@ -955,6 +955,9 @@ impl EnergyTransfer {
 /// only). GIL released.
 #[pyfunction]
 #[pyo3(signature = (gait, knee=None, *, samples_per_stride=1000, et_model="torque_matched", max_force_n=1500.0, tunables=None, maccepa_pretension_m=Some(0.007)))]
+#[pyo3(
+    text_signature = "(gait, knee=None, *, samples_per_stride=1000, et_model='torque_matched', max_force_n=1500.0, tunables=None, maccepa_pretension_m=0.007)"
+)]
 fn energy_transfer(
     py: Python<'_>,
     gait: &GaitCycle,
