@@ -61,18 +61,18 @@ fn bench(c: &mut Criterion) {
     });
     let knee = Knee::default();
     let mut locks = knee.locks();
+    let angles: Vec<(f64, f64)> = (0..n)
+        .map(|k| {
+            let s = g.sample(k as f64 / n as f64);
+            (s.knee_angle_rad, s.ankle_angle_rad)
+        })
+        .collect();
     let mut k = 0usize;
     c.bench_function("knee_locks_step", |b| {
         b.iter(|| {
             k += 1;
-            let s = g.sample(k as f64 / 1000.0);
-            black_box(locks.step(
-                k as f64 * 1e-3,
-                k % 600 < 300,
-                k % 600 >= 300,
-                s.knee_angle_rad,
-                s.ankle_angle_rad,
-            ))
+            let (ka, aa) = angles[k % n];
+            black_box(locks.step(k as f64 * 1e-3, k % 600 < 300, k % 600 >= 300, ka, aa))
         })
     });
     let ls = LockState {

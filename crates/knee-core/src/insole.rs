@@ -24,8 +24,8 @@
 //! Gaussian along the foot, `f_i ∝ exp(−(x_i − μ)² / 2σ²)`, shared equally by the cells of a row,
 //! and solves for the centre `μ` that puts the centroid exactly at `c`. The centroid is the mean
 //! of an exponential tilt of the sensor positions with parameter `μ/σ²`, so it increases strictly
-//! with `μ` (its derivative is the tilted variance / σ², > 0) and bisection finds `μ` in a fixed
-//! number of steps. The reachable CoPs are the open span of the rows' `x`.
+//! with `μ` (its derivative is the tilted variance / σ², > 0): Newton's method on `μ`, safeguarded
+//! by a bisection bracket, finds it in a bounded number of steps (typically 4–6). The reachable CoPs are the open span of the rows' `x`.
 //!
 //! # Contact detection
 //! [`ContactDetector`]: hysteresis (contact on at `F ≥ on_n`, off at `F ≤ off_n`, `off_n < on_n`)
@@ -286,8 +286,8 @@ impl Insole {
     }
 
     /// Raw channels that read back as `force_n` at `cop_m` along the foot (module docs), with the
-    /// default spread. Writes `out`; allocation-free, at most 128 bracketing and 200 bisection
-    /// steps.
+    /// default spread. Writes `out`; allocation-free, at most 128 bracketing and 200 safeguarded
+    /// Newton steps.
     pub fn synthesize(
         &self,
         force_n: f64,
@@ -330,48 +330,56 @@ impl Insole {
             }
         } else {
             let s2 = 2.0 * sigma_m * sigma_m;
-            let centroid = |mu: f64, w: &mut Channels| {
+            // Centroid and its slope dc/dμ = Var/σ² of the tilted weights at centre μ.
+            let centroid = |mu: f64, w: &mut Channels| -> (f64, f64) {
                 // exp(−(x−μ)²/2σ²) scaled by its largest value, so nothing overflows.
                 let emax = x
                     .iter()
                     .map(|&xi| -(xi - mu) * (xi - mu) / s2)
                     .fold(f64::NEG_INFINITY, f64::max);
-                let (mut s, mut sx) = (0.0, 0.0);
+                let (mut s, mut sx, mut sxx) = (0.0, 0.0, 0.0);
                 for i in 0..CHANNELS {
                     w[i] = (-(x[i] - mu) * (x[i] - mu) / s2 - emax).exp();
                     s += w[i];
                     sx += w[i] * x[i];
+                    sxx += w[i] * x[i] * x[i];
                 }
-                sx / s
+                let c = sx / s;
+                (c, (sxx / s - c * c).max(0.0) / (sigma_m * sigma_m))
             };
             // Bracket the centre: the centroid tends to the end rows only as μ → ∓∞ (how fast
             // depends on σ), so widen the bracket by doubling until it holds the target.
             let span = hi - lo;
             let (mut a, mut b) = (lo - span, hi + span);
             for _ in 0..64 {
-                if centroid(a, &mut w) <= cop_m {
+                if centroid(a, &mut w).0 <= cop_m {
                     break;
                 }
                 a = lo - 2.0 * (lo - a);
             }
             for _ in 0..64 {
-                if centroid(b, &mut w) >= cop_m {
+                if centroid(b, &mut w).0 >= cop_m {
                     break;
                 }
                 b = hi + 2.0 * (b - hi);
             }
+            // Newton on μ, kept inside the bracket (a bisection step whenever Newton leaves it).
+            let mut mu = cop_m;
             for _ in 0..200 {
-                let mid = 0.5 * (a + b);
-                if centroid(mid, &mut w) < cop_m {
-                    a = mid;
-                } else {
-                    b = mid;
-                }
-                if b - a < 1e-15 {
+                let (c, slope) = centroid(mu, &mut w);
+                let err = c - cop_m;
+                if err.abs() <= 1e-14 || b - a < 1e-15 {
                     break;
                 }
+                if err < 0.0 {
+                    a = mu;
+                } else {
+                    b = mu;
+                }
+                let newton = mu - err / slope;
+                mu = if slope > 0.0 && newton > a && newton < b { newton } else { 0.5 * (a + b) };
             }
-            centroid(0.5 * (a + b), &mut w);
+            centroid(mu, &mut w);
         }
         let total: f64 = w.iter().sum();
         for i in 0..CHANNELS {
