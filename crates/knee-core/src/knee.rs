@@ -192,6 +192,25 @@ mod tests {
     }
 
     #[test]
+    fn a_toml_config_takes_defaults_for_missing_keys_and_rejects_unknown_ones() {
+        let c: KneeConfig =
+            toml::from_str("servo_latency_s = 0.03\n[baseline]\nstiffness_n_per_m = 5000.0\n")
+                .unwrap();
+        assert_eq!(c.baseline, BaselineSpring::trial_5n_per_mm());
+        assert_eq!(
+            (c.servo_latency_s, c.wa, c.et),
+            (0.03, WaSpring::default(), EtCable::default())
+        );
+        let back: KneeConfig = toml::from_str(&toml::to_string(&c).unwrap()).unwrap();
+        assert_eq!(back, c);
+        let e = toml::from_str::<KneeConfig>("[et]\nrelease_deg = 40\n").unwrap_err().to_string();
+        assert!(e.contains("unknown field `release_deg`"), "{e}");
+        let t: crate::state_machine::Tunables =
+            toml::from_str("cop_threshold_m = 0.15\n[contact]\non_n = 50.0\n").unwrap();
+        assert_eq!((t.cop_threshold_m, t.contact.on_n, t.contact.off_n), (0.15, 50.0, 20.0));
+    }
+
+    #[test]
     fn a_bad_config_is_refused_with_the_field() {
         let c = KneeConfig { servo_latency_s: 2.0, ..Default::default() };
         assert!(KneeConfig::default().servo_latency_s == 0.020);

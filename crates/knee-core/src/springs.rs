@@ -104,7 +104,7 @@ pub const KNEE_RANGE_MAX_RAD: f64 = 150.0 * PI / 180.0;
 
 /// The baseline spring: a linear extension spring between a thigh and a shank point (module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct BaselineSpring {
     /// Thigh mounting point `(x anterior, y proximal)` from the knee centre, m (default: `[-0.030,
     /// 0.100]` m).
@@ -227,7 +227,7 @@ impl BaselineSpring {
 
 /// The weight-acceptance spring behind its linkage (module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct WaSpring {
     /// Spring rate, N/m (default: `40000.0` N/m).
     pub stiffness_n_per_m: f64,
@@ -266,7 +266,7 @@ impl WaSpring {
 
 /// The energy-transfer cable between the knee lever and the heel lever (module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct EtCable {
     /// Cable stiffness, N/m (default: `200000.0` N/m).
     pub stiffness_n_per_m: f64,
