@@ -485,7 +485,7 @@ impl GaitStateMachine {
     pub fn step(&mut self, t_s: f64, inputs: &GaitInputs) -> Output {
         let mut ev = Events::NONE;
         let tn = self.tunables;
-        if !self.started {
+        if !self.started && t_s.is_finite() {
             self.started = true;
             self.entered_s = t_s;
         }

@@ -646,10 +646,10 @@ impl GaitStep {
 }
 
 /// The insole-driven gait-state machine (SW / ES / MS / LS, the Fig. 17 lock schedule, guards and
-/// a stance-safe fallback). `prosthesis_side` "left" or "right"; insoles for raw channels;
-/// `tunables` a dict with any of contact_on_n, contact_off_n (N), debounce_s (s),
+/// a stance-safe fallback). `tunables` (the run-time configuration) is a dict with any of
+/// contact_on_n, contact_off_n (N), debounce_s (s),
 /// cop_threshold_m (m), et_release_knee_rad (rad), max_state_s (4 floats, s),
-/// dropout_grace_s (s).
+/// dropout_grace_s (s); `prosthesis_side` "left" or "right"; the insoles convert raw channels.
 #[pyclass(name = "GaitStateMachine", module = "pyankle")]
 #[derive(Debug, Clone)]
 pub struct GaitStateMachine {
@@ -663,12 +663,12 @@ impl GaitStateMachine {
     const EVENT_NAMES: [&'static str; 13] = EVENT_NAMES;
 
     #[new]
-    #[pyo3(signature = (*, prosthesis_side="right", left_insole=None, right_insole=None, tunables=None))]
+    #[pyo3(signature = (tunables=None, *, prosthesis_side="right", left_insole=None, right_insole=None))]
     fn new(
+        tunables: Option<&Bound<'_, PyDict>>,
         prosthesis_side: &str,
         left_insole: Option<&Insole>,
         right_insole: Option<&Insole>,
-        tunables: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let side = match prosthesis_side {
             "left" => Side::Left,

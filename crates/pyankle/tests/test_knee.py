@@ -245,8 +245,9 @@ def test_fig17_lock_timing_and_the_same_answer_from_raw_channels() -> None:
 
 
 def test_tunables_can_be_read_and_changed_and_unknown_keys_are_refused() -> None:
-    m = GaitStateMachine(tunables={"cop_threshold_m": 0.15})
+    m = GaitStateMachine({"cop_threshold_m": 0.15})
     assert m.tunables["cop_threshold_m"] == 0.15
+    assert GaitStateMachine(tunables={"debounce_s": 0.0}).tunables["debounce_s"] == 0.0
     m.set_tunables({"max_state_s": [1.0, 0.5, 1.0, 0.5]})
     assert m.tunables["max_state_s"] == [1.0, 0.5, 1.0, 0.5] and m.tunables["cop_threshold_m"] == 0.15
     with pytest.raises(ParameterError, match='unknown tunable "cop"'):

@@ -205,11 +205,11 @@ class GaitStateMachine:
     EVENT_NAMES: Any
     def __new__(
         cls,
+        tunables: Optional[dict[str, Any]] = None,
         *,
         prosthesis_side: str = "right",
         left_insole: Optional[Insole] = None,
         right_insole: Optional[Insole] = None,
-        tunables: Optional[dict[str, Any]] = None,
     ) -> GaitStateMachine: ...
     def step(self, t_s: float, left: npt.ArrayLike, right: npt.ArrayLike, knee_angle_rad: float) -> GaitStep: ...
     def set_tunables(self, tunables: dict[str, Any]) -> None: ...
