@@ -19,6 +19,7 @@ mod motor;
 mod spring;
 
 // --- knee bindings (issue 5): `mod knee;` ---
+mod knee;
 
 #[pymodule]
 fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -35,6 +36,7 @@ fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     spring::register(m)?;
 
     // issue 5: knee::register(m)?;
+    knee::register(m)?;
 
     Ok(())
 }

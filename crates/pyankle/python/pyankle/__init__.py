@@ -54,6 +54,18 @@ from ._pyankle import (
 )
 
 # --- knee (issue 5) ---
+from ._pyankle import (
+    EnergyTransfer,
+    GaitStateMachine,
+    GaitStep,
+    Insole,
+    Knee,
+    KneeConfig,
+    KneeLocks,
+    LockState,
+    SensorError,
+    energy_transfer,
+)
 
 __all__ = [
     "IncompleteLogWarning",
@@ -92,6 +104,16 @@ __all__ = [
     "spring_metrics",
     "table2_rows",
     # --- issue 5 names ---
+    "EnergyTransfer",
+    "GaitStateMachine",
+    "GaitStep",
+    "Insole",
+    "Knee",
+    "KneeConfig",
+    "KneeLocks",
+    "LockState",
+    "SensorError",
+    "energy_transfer",
 ]
 
 del _pyankle
