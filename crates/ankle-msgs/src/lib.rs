@@ -1,1 +1,569 @@
 //! # ankle-msgs: the wire types shared by `ankled`, the simulator and Python
+//!
+//! Four fixed-size `#[repr(C)]` frames travel over iceoryx2 shared memory:
+//!
+//! | frame | from → to | service (under the instance prefix) |
+//! |---|---|---|
+//! | [`SensorFrame`] | hardware driver or `ankle-sim` → `ankled` | `<instance>/sensor` |
+//! | [`CommandFrame`] | `ankled` → hardware driver or `ankle-sim` | `<instance>/command` |
+//! | [`StatusFrame`] | `ankled` → monitors, recorder | `<instance>/status` |
+//! | [`TruthFrame`] | `ankle-sim` → scorers (simulation only) | `<instance>/truth` |
+//!
+//! ## Conventions
+//! * SI units in every field (rad, rad/s, N·m, N, m, s, A, W, J); temperatures in °C (`_c`), the one
+//!   exception, as every motor driver reports them. Times are `CLOCK_MONOTONIC` nanoseconds
+//!   (`_ns`), shared by all processes on one machine.
+//! * Angles: ankle dorsiflexion positive, knee flexion positive (zero = neutral / full
+//!   extension). The MACCEPA moment-arm angle φ is measured relative to the **shank** (Flynn et
+//!   al., Fig. 1: φ = θ + α, with α the deflection relative to the foot). Ankle torque is
+//!   dorsiflexion-promoting positive (push-off is negative).
+//! * Every frame begins with `protocol_version` (= [`PROTOCOL_VERSION`]) and a `seq` that
+//!   increases by one per frame from its publisher. A receiver rejects a frame whose version differs.
+//! * No padding: each frame's size equals the sum of its fields' sizes (asserted at compile time),
+//!   so a frame's bytes are fully defined and can be recorded and compared bit for bit.
+//!
+//! ## Field tables
+//! Each frame implements [`WireFrame`], whose [`WireFrame::FIELDS`] lists every field's name,
+//! scalar kind, byte offset, element count and unit, generated from the struct definition itself
+//! (one macro, so the table cannot drift from the layout). The flight recorder writes MCAP schemas
+//! and CSV headers from it; Python decodes columns with `numpy.frombuffer` at those offsets.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Version of the frame layouts below; bump on any change of a field, its order or its meaning.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// Channels per pressure insole (Flynn et al. §3.3: two 64-channel pressure-sensitive insoles).
+pub const INSOLE_CHANNELS: usize = 64;
+
+/// The scalar type of a field element.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FieldKind {
+    F64,
+    F32,
+    U64,
+    U32,
+    I64,
+    I32,
+}
+
+impl FieldKind {
+    /// Bytes per element.
+    pub const fn size(self) -> usize {
+        match self {
+            FieldKind::F64 | FieldKind::U64 | FieldKind::I64 => 8,
+            FieldKind::F32 | FieldKind::U32 | FieldKind::I32 => 4,
+        }
+    }
+    /// The numpy dtype string (little-endian), e.g. `"<f8"`.
+    pub const fn numpy_dtype(self) -> &'static str {
+        match self {
+            FieldKind::F64 => "<f8",
+            FieldKind::F32 => "<f4",
+            FieldKind::U64 => "<u8",
+            FieldKind::U32 => "<u4",
+            FieldKind::I64 => "<i8",
+            FieldKind::I32 => "<i4",
+        }
+    }
+    /// The name used in schemas (`"f64"`, `"u32"`, ...).
+    pub const fn name(self) -> &'static str {
+        match self {
+            FieldKind::F64 => "f64",
+            FieldKind::F32 => "f32",
+            FieldKind::U64 => "u64",
+            FieldKind::U32 => "u32",
+            FieldKind::I64 => "i64",
+            FieldKind::I32 => "i32",
+        }
+    }
+}
+
+/// One field of a frame: `count` elements of `kind` starting `offset` bytes into the frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Field {
+    pub name: &'static str,
+    pub kind: FieldKind,
+    pub offset: usize,
+    pub count: usize,
+    /// SI unit (`"rad"`, `"N*m"`, `"ns"`, `"1"` for counts and flags, `"bits"` for bit sets).
+    pub unit: &'static str,
+    pub doc: &'static str,
+}
+
+/// A fixed-size frame with a field table.
+pub trait WireFrame: Copy + Default + core::fmt::Debug + 'static {
+    /// The iceoryx2 type name (also the MCAP schema name).
+    const TYPE_NAME: &'static str;
+    /// Every field, in layout order, covering the whole frame without gaps.
+    const FIELDS: &'static [Field];
+    /// `size_of::<Self>()`.
+    const SIZE: usize = core::mem::size_of::<Self>();
+
+    /// The frame's bytes (little-endian, as laid out in memory on the supported targets).
+    fn to_bytes(&self, out: &mut [u8]) -> usize;
+}
+
+/// Element type and count of a field type; implemented for the scalars and arrays of them.
+pub trait FieldType: Sized {
+    const KIND: FieldKind;
+    const COUNT: usize;
+    /// The all-zero value.
+    const ZERO: Self;
+}
+macro_rules! scalar {
+    ($t:ty, $k:ident, $z:expr) => {
+        impl FieldType for $t {
+            const KIND: FieldKind = FieldKind::$k;
+            const COUNT: usize = 1;
+            const ZERO: Self = $z;
+        }
+        impl<const N: usize> FieldType for [$t; N] {
+            const KIND: FieldKind = FieldKind::$k;
+            const COUNT: usize = N;
+            const ZERO: Self = [$z; N];
+        }
+    };
+}
+scalar!(f64, F64, 0.0);
+scalar!(f32, F32, 0.0);
+scalar!(u64, U64, 0);
+scalar!(u32, U32, 0);
+scalar!(i64, I64, 0);
+scalar!(i32, I32, 0);
+
+macro_rules! wire_frame {
+    (
+        $(#[doc = $sdoc:literal])*
+        $name:ident, $tname:literal {
+            $( $(#[doc = $fdoc:literal])+ $field:ident : $ty:ty = $unit:literal ),* $(,)?
+        }
+    ) => {
+        $(#[doc = $sdoc])*
+        #[repr(C)]
+        #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+        #[type_name($tname)]
+        pub struct $name {
+            $( $(#[doc = $fdoc])+ #[doc = concat!("\n\nUnit: `", $unit, "`.")] pub $field: $ty, )*
+        }
+
+        impl WireFrame for $name {
+            const TYPE_NAME: &'static str = $tname;
+            const FIELDS: &'static [Field] = &[
+                $( Field {
+                    name: stringify!($field),
+                    kind: <$ty as FieldType>::KIND,
+                    offset: core::mem::offset_of!($name, $field),
+                    count: <$ty as FieldType>::COUNT,
+                    unit: $unit,
+                    doc: concat!($($fdoc),+),
+                }, )*
+            ];
+            fn to_bytes(&self, out: &mut [u8]) -> usize {
+                let mut n = 0;
+                $( {
+                    let v: &$ty = &self.$field;
+                    n += ToLeBytes::write(v, &mut out[n..]);
+                } )*
+                n
+            }
+        }
+
+        impl Default for $name {
+            /// All fields zero, except `protocol_version` = [`PROTOCOL_VERSION`].
+            fn default() -> Self {
+                let mut f = Self { $( $field: <$ty as FieldType>::ZERO, )* };
+                f.protocol_version = PROTOCOL_VERSION;
+                f
+            }
+        }
+
+        // No padding: the fields tile the struct exactly.
+        const _: () = {
+            let sum = 0 $( + core::mem::size_of::<$ty>() )*;
+            assert!(sum == core::mem::size_of::<$name>(), "frame has padding");
+        };
+    };
+}
+
+/// Little-endian serialisation of the field types (used by [`WireFrame::to_bytes`]).
+trait ToLeBytes {
+    fn write(&self, out: &mut [u8]) -> usize;
+}
+macro_rules! le {
+    ($t:ty) => {
+        impl ToLeBytes for $t {
+            fn write(&self, out: &mut [u8]) -> usize {
+                let b = self.to_le_bytes();
+                out[..b.len()].copy_from_slice(&b);
+                b.len()
+            }
+        }
+        impl<const N: usize> ToLeBytes for [$t; N] {
+            fn write(&self, out: &mut [u8]) -> usize {
+                let mut n = 0;
+                for v in self {
+                    n += v.write(&mut out[n..]);
+                }
+                n
+            }
+        }
+    };
+}
+le!(f64);
+le!(f32);
+le!(u64);
+le!(u32);
+le!(i64);
+le!(i32);
+
+/// Bits of [`SensorFrame::driver_fault_bits`] (set by the motor driver or the simulator).
+pub mod driver_fault {
+    /// Over-current trip.
+    pub const OVERCURRENT: u32 = 1 << 0;
+    /// Over-temperature trip.
+    pub const OVERTEMPERATURE: u32 = 1 << 1;
+    /// Supply under-voltage.
+    pub const UNDERVOLTAGE: u32 = 1 << 2;
+    /// Encoder error.
+    pub const ENCODER: u32 = 1 << 3;
+    /// Following error beyond the driver's limit.
+    pub const FOLLOWING_ERROR: u32 = 1 << 4;
+}
+
+/// Lock states reported in [`SensorFrame::wa_lock_state`] / `et_lock_state` and commanded in
+/// [`CommandFrame::wa_lock_cmd`] / `et_lock_cmd`.
+pub mod lock {
+    /// Pawl disengaged (the spring is free).
+    pub const UNLOCKED: u32 = 0;
+    /// Pawl engaged.
+    pub const LOCKED: u32 = 1;
+    /// Servo moving between the two (sensor side only).
+    pub const MOVING: u32 = 2;
+}
+
+/// [`CommandFrame::mode`] and [`StatusFrame::mode`].
+pub mod mode {
+    /// Waiting for the first valid sensor frame; motor held.
+    pub const STARTING: u32 = 0;
+    /// Normal control.
+    pub const RUNNING: u32 = 1;
+    /// A fault is latched: motor held, locks in the configured safe configuration.
+    pub const SAFE: u32 = 2;
+    /// SIGTERM received: torque fading out before exit.
+    pub const FADE_OUT: u32 = 3;
+    /// Final frame before exit (motor held, locks safe).
+    pub const STOPPED: u32 = 4;
+}
+
+/// Bits of [`StatusFrame::fault_bits`] / [`StatusFrame::latched_fault_bits`] and
+/// [`CommandFrame::fault_bits`]: why the supervisor acted.
+pub mod fault {
+    /// No new sensor sequence within the configured number of cycles.
+    pub const STALE_SENSOR: u32 = 1 << 0;
+    /// A NaN or infinite value in a sensor field.
+    pub const NON_FINITE: u32 = 1 << 1;
+    /// A sensor value outside its configured range.
+    pub const OUT_OF_RANGE: u32 = 1 << 2;
+    /// The sensor sequence went backwards.
+    pub const SEQUENCE_BACKWARDS: u32 = 1 << 3;
+    /// The sensor sample time went backwards.
+    pub const TIME_BACKWARDS: u32 = 1 << 4;
+    /// The desired torque is beyond the actuator's reach.
+    pub const UNREACHABLE_TORQUE: u32 = 1 << 5;
+    /// The motor driver reported a fault.
+    pub const DRIVER_FAULT: u32 = 1 << 6;
+    /// A sensor frame with another protocol version.
+    pub const PROTOCOL_MISMATCH: u32 = 1 << 7;
+    /// A command was limited (torque, range, velocity or rate); informational, never latched.
+    pub const LIMITED: u32 = 1 << 8;
+
+    /// The bits that trigger the safe state.
+    pub const SAFETY_MASK: u32 = STALE_SENSOR
+        | NON_FINITE
+        | OUT_OF_RANGE
+        | SEQUENCE_BACKWARDS
+        | TIME_BACKWARDS
+        | UNREACHABLE_TORQUE
+        | DRIVER_FAULT
+        | PROTOCOL_MISMATCH;
+
+    /// Names of the bits, for logs and summaries.
+    pub const NAMES: [(u32, &str); 9] = [
+        (STALE_SENSOR, "stale_sensor"),
+        (NON_FINITE, "non_finite"),
+        (OUT_OF_RANGE, "out_of_range"),
+        (SEQUENCE_BACKWARDS, "sequence_backwards"),
+        (TIME_BACKWARDS, "time_backwards"),
+        (UNREACHABLE_TORQUE, "unreachable_torque"),
+        (DRIVER_FAULT, "driver_fault"),
+        (PROTOCOL_MISMATCH, "protocol_mismatch"),
+        (LIMITED, "limited"),
+    ];
+}
+
+/// Gait states (Flynn et al. §4.2), as carried in [`StatusFrame::gait_state`] and
+/// [`TruthFrame::gait_state`].
+pub mod gait_state {
+    /// Not yet determined (no valid insole data).
+    pub const UNKNOWN: u32 = 0;
+    /// Swing of the prosthesis = single support of the sound leg.
+    pub const SW: u32 = 1;
+    /// Early stance: double support after the prosthesis heel strike.
+    pub const ES: u32 = 2;
+    /// Mid stance: single support on the prosthesis.
+    pub const MS: u32 = 3;
+    /// Late stance: double support after the sound-leg heel strike.
+    pub const LS: u32 = 4;
+    /// Names indexed by value.
+    pub const NAMES: [&str; 5] = ["unknown", "SW", "ES", "MS", "LS"];
+}
+
+wire_frame! {
+    /// One sample of every prosthesis sensor, published by the hardware driver (or `ankle-sim`)
+    /// once per driver cycle.
+    SensorFrame, "ankle_msgs::SensorFrame" {
+        /// [`PROTOCOL_VERSION`] of the publisher.
+        protocol_version: u32 = "1",
+        /// Bits of `driver_fault` (0 = healthy).
+        driver_fault_bits: u32 = "bits",
+        /// Frame sequence, +1 per frame.
+        seq: u64 = "1",
+        /// Sample time, CLOCK_MONOTONIC.
+        t_sample_ns: u64 = "ns",
+        /// Ankle angle θ, dorsiflexion positive.
+        ankle_angle_rad: f64 = "rad",
+        /// MACCEPA moment-arm angle φ relative to the shank (φ = θ + α).
+        moment_arm_angle_rad: f64 = "rad",
+        /// Knee angle, flexion positive.
+        knee_angle_rad: f64 = "rad",
+        /// MACCEPA spring force from its load cell, compression positive.
+        spring_force_n: f64 = "N",
+        /// Pretension P (spring pre-compression) from the pretension drive's encoder.
+        pretension_m: f64 = "m",
+        /// Main motor shaft velocity (before the gearbox).
+        motor_velocity_rad_s: f64 = "rad/s",
+        /// Main motor current.
+        motor_current_a: f64 = "A",
+        /// Main motor winding temperature.
+        motor_temp_c: f64 = "degC",
+        /// Motor driver temperature.
+        driver_temp_c: f64 = "degC",
+        /// Weight-acceptance lock servo state (`lock::*`).
+        wa_lock_state: u32 = "1",
+        /// Energy-transfer lock servo state (`lock::*`).
+        et_lock_state: u32 = "1",
+        /// Prosthesis-side insole channel forces, heel (channel 0) to toe.
+        insole_prosthesis_n: [f32; INSOLE_CHANNELS] = "N",
+        /// Sound-side insole channel forces, heel (channel 0) to toe.
+        insole_sound_n: [f32; INSOLE_CHANNELS] = "N",
+    }
+}
+
+wire_frame! {
+    /// The controller's output for one cycle, published by `ankled` once per control cycle.
+    CommandFrame, "ankle_msgs::CommandFrame" {
+        /// [`PROTOCOL_VERSION`] of the publisher.
+        protocol_version: u32 = "1",
+        /// `mode::*`.
+        mode: u32 = "1",
+        /// Command sequence, +1 per control cycle.
+        seq: u64 = "1",
+        /// `seq` of the sensor frame this command answers (0 = none yet).
+        sensor_seq: u64 = "1",
+        /// Publish time, CLOCK_MONOTONIC.
+        t_command_ns: u64 = "ns",
+        /// Main motor shaft velocity set-point (the EPOS velocity loop's input, Flynn Fig. 5).
+        motor_velocity_rad_s: f64 = "rad/s",
+        /// Moment-arm angle set-point φ* relative to the shank (for logs; the drive takes velocity).
+        moment_arm_setpoint_rad: f64 = "rad",
+        /// Pretension set-point P.
+        pretension_setpoint_m: f64 = "m",
+        /// Weight-acceptance lock command (`lock::UNLOCKED` / `lock::LOCKED`).
+        wa_lock_cmd: u32 = "1",
+        /// Energy-transfer lock command (`lock::UNLOCKED` / `lock::LOCKED`).
+        et_lock_cmd: u32 = "1",
+        /// `fault::*` bits active in this cycle.
+        fault_bits: u32 = "bits",
+        /// Reserved, zero.
+        reserved: u32 = "1",
+    }
+}
+
+wire_frame! {
+    /// What the controller is doing, published by `ankled` once per control cycle.
+    StatusFrame, "ankle_msgs::StatusFrame" {
+        /// [`PROTOCOL_VERSION`] of the publisher.
+        protocol_version: u32 = "1",
+        /// `mode::*`.
+        mode: u32 = "1",
+        /// Status sequence (= the command's `seq` of the same cycle).
+        seq: u64 = "1",
+        /// `seq` of the sensor frame used.
+        sensor_seq: u64 = "1",
+        /// Controller time of the cycle, CLOCK_MONOTONIC.
+        t_ns: u64 = "ns",
+        /// Gait state (`gait_state::*`).
+        gait_state: u32 = "1",
+        /// `fault::*` bits seen this cycle.
+        fault_bits: u32 = "bits",
+        /// `fault::*` bits latched by the supervisor (0 = not in the safe state).
+        latched_fault_bits: u32 = "bits",
+        /// Degraded-mode bits (`degraded::*`): real-time features not granted.
+        degraded_bits: u32 = "bits",
+        /// Estimated gait phase, 0 = prosthesis heel strike, in [0, 1).
+        phase: f64 = "1",
+        /// Estimated stride time.
+        stride_s: f64 = "s",
+        /// Prosthesis heel strikes detected since start.
+        heel_strikes: u64 = "1",
+        /// Desired ankle torque (reference scaled to the user, times the fade factor).
+        desired_torque_nm: f64 = "N*m",
+        /// Torque the MACCEPA actuator must supply (desired less the ET cable and parallel spring).
+        actuator_torque_nm: f64 = "N*m",
+        /// Measured actuator torque, from the load-cell force and the measured moment-arm deflection.
+        measured_torque_nm: f64 = "N*m",
+        /// Moment-arm deflection set-point α* relative to the foot.
+        alpha_setpoint_rad: f64 = "rad",
+        /// Moment-arm set-point φ* relative to the shank.
+        moment_arm_setpoint_rad: f64 = "rad",
+        /// Torque scale in [0, 1]: 1 in normal running, falls to 0 during the SIGTERM fade-out.
+        torque_scale: f64 = "1",
+        /// Lateness of this cycle's wake-up past its absolute deadline.
+        wake_lateness_ns: u64 = "ns",
+        /// Compute time of the previous cycle (receive → publish).
+        compute_ns: u64 = "ns",
+        /// Overruns since start (a cycle that woke after the next deadline).
+        overruns: u64 = "1",
+        /// Age of the sensor frame used at the time of the controller step.
+        sensor_age_ns: u64 = "ns",
+    }
+}
+
+wire_frame! {
+    /// Ground truth from `ankle-sim` for scoring (no hardware publishes this).
+    TruthFrame, "ankle_msgs::TruthFrame" {
+        /// [`PROTOCOL_VERSION`] of the publisher.
+        protocol_version: u32 = "1",
+        /// True gait state of the prosthesis side (`gait_state::*`).
+        gait_state: u32 = "1",
+        /// `seq` of the sensor frame published in the same simulator cycle.
+        seq: u64 = "1",
+        /// Simulation time, CLOCK_MONOTONIC.
+        t_ns: u64 = "ns",
+        /// Completed strides (prosthesis heel strikes since start).
+        strides: u64 = "1",
+        /// True gait phase in [0, 1).
+        phase: f64 = "1",
+        /// True stride time of the current stride.
+        stride_s: f64 = "s",
+        /// True ankle angle θ (noise-free).
+        ankle_angle_rad: f64 = "rad",
+        /// True moment-arm angle φ relative to the shank.
+        moment_arm_angle_rad: f64 = "rad",
+        /// True actuator (MACCEPA) torque T(α, P).
+        actuator_torque_nm: f64 = "N*m",
+        /// True total prosthesis ankle torque (actuator + parallel spring + ET cable).
+        ankle_torque_nm: f64 = "N*m",
+        /// Reference ankle torque at the true phase, scaled to the user.
+        reference_torque_nm: f64 = "N*m",
+        /// Motor shaft velocity (noise-free).
+        motor_velocity_rad_s: f64 = "rad/s",
+        /// Motor shaft torque.
+        motor_torque_nm: f64 = "N*m",
+        /// Motor electrical input power (V·I).
+        motor_electrical_power_w: f64 = "W",
+        /// Motor mechanical output power (τ·ω).
+        motor_mechanical_power_w: f64 = "W",
+        /// Sensor-to-command latency of the most recent command received: receipt time minus the
+        /// sample time of the sensor frame it answers (0 = none yet).
+        command_latency_ns: u64 = "ns",
+        /// Commands received since start.
+        commands_received: u64 = "1",
+        /// True WA lock state (`lock::*`).
+        wa_lock_state: u32 = "1",
+        /// True ET lock state (`lock::*`).
+        et_lock_state: u32 = "1",
+    }
+}
+
+/// [`StatusFrame::degraded_bits`]: a real-time feature the daemon asked for and did not get.
+pub mod degraded {
+    /// SCHED_FIFO was refused (no CAP_SYS_NICE / RLIMIT_RTPRIO).
+    pub const NO_SCHED_FIFO: u32 = 1 << 0;
+    /// mlockall was refused (RLIMIT_MEMLOCK).
+    pub const NO_MLOCKALL: u32 = 1 << 1;
+    /// The CPU affinity could not be set.
+    pub const NO_AFFINITY: u32 = 1 << 2;
+}
+
+/// Service names under an instance prefix (so parallel runs and tests never collide).
+pub mod services {
+    /// Sensor frames, hardware → daemon.
+    pub const SENSOR: &str = "sensor";
+    /// Command frames, daemon → hardware.
+    pub const COMMAND: &str = "command";
+    /// Status frames, daemon → monitors.
+    pub const STATUS: &str = "status";
+    /// Ground truth, simulator → scorers.
+    pub const TRUTH: &str = "truth";
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check_table<F: WireFrame>() {
+        let mut next = 0;
+        for f in F::FIELDS {
+            assert_eq!(f.offset, next, "{}: field {} is not contiguous", F::TYPE_NAME, f.name);
+            next += f.kind.size() * f.count;
+        }
+        assert_eq!(next, F::SIZE, "{}: fields do not cover the frame", F::TYPE_NAME);
+        assert_eq!(F::FIELDS[0].name, "protocol_version");
+    }
+
+    #[test]
+    fn field_tables_tile_every_frame_without_gaps() {
+        check_table::<SensorFrame>();
+        check_table::<CommandFrame>();
+        check_table::<StatusFrame>();
+        check_table::<TruthFrame>();
+    }
+
+    #[test]
+    fn sizes_are_the_documented_layout() {
+        // 2 u32 + 2 u64 + 9 f64 + 2 u32 + 2·64 f32 = 8 + 16 + 72 + 8 + 512 = 616 bytes.
+        assert_eq!(SensorFrame::SIZE, 616);
+        assert_eq!(CommandFrame::SIZE, 8 + 24 + 24 + 16);
+    }
+
+    #[test]
+    fn to_bytes_writes_each_field_at_its_table_offset() {
+        let mut f =
+            SensorFrame { seq: 0x0102_0304_0506_0708, knee_angle_rad: 1.25, ..Default::default() };
+        f.insole_sound_n[63] = -2.5;
+        let mut buf = [0u8; SensorFrame::SIZE];
+        assert_eq!(f.to_bytes(&mut buf), SensorFrame::SIZE);
+        let at = |name: &str| SensorFrame::FIELDS.iter().find(|x| x.name == name).unwrap().offset;
+        assert_eq!(u64::from_le_bytes(buf[at("seq")..at("seq") + 8].try_into().unwrap()), f.seq);
+        let k = at("knee_angle_rad");
+        assert_eq!(f64::from_le_bytes(buf[k..k + 8].try_into().unwrap()), 1.25);
+        let s = at("insole_sound_n") + 63 * 4;
+        assert_eq!(f32::from_le_bytes(buf[s..s + 4].try_into().unwrap()), -2.5);
+        assert_eq!(
+            u32::from_le_bytes(buf[0..4].try_into().unwrap()),
+            PROTOCOL_VERSION,
+            "default carries the protocol version"
+        );
+    }
+
+    #[test]
+    fn fault_names_cover_every_bit_once() {
+        let all = fault::NAMES.iter().fold(0u32, |acc, (b, _)| {
+            assert_eq!(acc & b, 0);
+            acc | b
+        });
+        assert_eq!(all, fault::SAFETY_MASK | fault::LIMITED);
+    }
+}
