@@ -126,7 +126,7 @@ pub struct ParallelSpring {
     pub coefficients_nm: Vec<f64>,
 }
 
-/// `[energy_transfer]`: the knee-to-ankle cable (Flynn et al. §2.3).
+/// `[energy_transfer]`: the knee-to-ankle cable (Flynn et al. §2.2.3; knee-core `EtCable`).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct EnergyTransfer {
@@ -134,12 +134,14 @@ pub struct EnergyTransfer {
     pub enabled: bool,
     /// Cable stiffness, N/m.
     pub stiffness_n_per_m: f64,
-    /// Knee lever radius, mm.
+    /// Knee lever length, mm.
     pub knee_lever_mm: f64,
-    /// Heel lever radius, mm.
-    pub heel_lever_mm: f64,
-    /// Knee flexion past which the ET pawl releases itself, deg.
+    /// Knee flexion at which the lever passes over centre and the pawl releases itself, deg.
     pub release_knee_deg: f64,
+    /// Heel lever length, mm.
+    pub heel_lever_mm: f64,
+    /// Heel lever angle from the shank's proximal axis at ankle angle 0, deg.
+    pub heel_lever_angle_deg: f64,
 }
 
 /// `[motor]`: the main ankle motor and gearbox (Flynn et al. §3.1, Fig. 6).
@@ -153,17 +155,26 @@ pub struct MotorConfig {
     pub final_stage_ratio: f64,
 }
 
-/// `[gait]`: the insole gait-state machine (knee-core) and heel-strike detection.
+/// `[gait]`: the insole gait-state machine (knee-core `GaitStateMachine`, Flynn §4.2, Fig. 17).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct GaitDetection {
-    /// Foot load above which a foot is in contact, N.
+    /// `"right"` or `"left"`: the leg wearing the prosthesis.
+    pub prosthesis_side: String,
+    /// Foot load at which contact begins, N.
     pub contact_on_n: f64,
-    /// Foot load below which a foot is off the ground, N (hysteresis: < `contact_on_n`).
+    /// Foot load at which contact ends, N (< `contact_on_n`).
     pub contact_off_n: f64,
-    /// CoP position on the prosthesis sole (fraction of its length from the heel) at which the WA
-    /// lock releases and the ET lock engages (Flynn Fig. 17).
-    pub cop_wa_to_et: f64,
+    /// Contact debounce, ms.
+    pub contact_debounce_ms: f64,
+    /// Prosthesis CoP from the heel at which WA unlocks and ET locks, mm.
+    pub cop_threshold_mm: f64,
+    /// Knee flexion at which ET is commanded open, deg.
+    pub et_release_knee_deg: f64,
+    /// Longest time in SW, ES, MS, LS before the machine falls back, s.
+    pub max_state_s: [f64; 4],
+    /// How long an invalid insole reading is bridged by the last valid one, ms.
+    pub dropout_grace_ms: f64,
 }
 
 /// `[pid]`: moment-arm position loop to the motor velocity set-point (Flynn et al. Fig. 5).
@@ -236,6 +247,8 @@ pub struct Safety {
 pub struct Sim {
     /// Simulator rate, Hz.
     pub rate_hz: f64,
+    /// The walker's gait: `"winter2009"`, `"winter1991"` or a CSV path; must have GRF and CoP.
+    pub gait: String,
     /// True stride time of the simulated walker, s.
     pub stride_s: f64,
     /// Relative stride-to-stride variation (uniform ±), e.g. 0.05 = ±5 %.
@@ -393,15 +406,10 @@ impl Config {
         let e = &self.energy_transfer;
         if e.enabled {
             pos("energy_transfer.stiffness_n_per_m", e.stiffness_n_per_m)?;
-            pos("energy_transfer.knee_lever_mm", e.knee_lever_mm)?;
-            pos("energy_transfer.heel_lever_mm", e.heel_lever_mm)?;
-            range(
-                "energy_transfer.release_knee_deg",
-                e.release_knee_deg,
-                0.0,
-                120.0,
-                "must be in [0, 120] deg",
-            )?;
+            range("energy_transfer.knee_lever_mm", e.knee_lever_mm, 1.0, 300.0, "must be in [1, 300] mm")?;
+            range("energy_transfer.heel_lever_mm", e.heel_lever_mm, 1.0, 300.0, "must be in [1, 300] mm")?;
+            range("energy_transfer.release_knee_deg", e.release_knee_deg, 1.0, 179.0, "must be in [1, 179] deg")?;
+            range("energy_transfer.heel_lever_angle_deg", e.heel_lever_angle_deg, 1.0, 179.0, "must be in [1, 179] deg")?;
         }
         if !MOTOR_CHOICES.contains(&self.motor.choice.as_str()) {
             return Err(ConfigError::Range {
@@ -418,21 +426,22 @@ impl Config {
             "must be in [1, 100]",
         )?;
         let g = &self.gait;
+        if g.prosthesis_side != "right" && g.prosthesis_side != "left" {
+            return Err(ConfigError::Range {
+                key: "gait.prosthesis_side",
+                value: format!("{:?}", g.prosthesis_side),
+                limit: "\"right\" or \"left\"",
+            });
+        }
         pos("gait.contact_on_n", g.contact_on_n)?;
-        range(
-            "gait.contact_off_n",
-            g.contact_off_n,
-            0.0,
-            g.contact_on_n,
-            "must be in [0, gait.contact_on_n] N",
-        )?;
-        range(
-            "gait.cop_wa_to_et",
-            g.cop_wa_to_et,
-            0.0,
-            1.0,
-            "must be in [0, 1] of the sole length",
-        )?;
+        range("gait.contact_off_n", g.contact_off_n, 0.0, g.contact_on_n, "must be in [0, gait.contact_on_n] N")?;
+        range("gait.contact_debounce_ms", g.contact_debounce_ms, 0.0, 500.0, "must be in [0, 500] ms")?;
+        range("gait.cop_threshold_mm", g.cop_threshold_mm, 1.0, 499.0, "must be in (0, 500) mm")?;
+        range("gait.et_release_knee_deg", g.et_release_knee_deg, 1.0, 170.0, "must be in (0, 170) deg")?;
+        for (i, key) in ["gait.max_state_s[SW]", "gait.max_state_s[ES]", "gait.max_state_s[MS]", "gait.max_state_s[LS]"].into_iter().enumerate() {
+            range(key, g.max_state_s[i], 0.05, 60.0, "must be in [0.05, 60] s")?;
+        }
+        range("gait.dropout_grace_ms", g.dropout_grace_ms, 0.0, 1000.0, "must be in [0, 1000] ms")?;
         let p = &self.pid;
         range("pid.kp_per_s", p.kp_per_s, 0.0, 1e4, "must be in [0, 1e4] 1/s")?;
         range("pid.ki_per_s2", p.ki_per_s2, 0.0, 1e6, "must be in [0, 1e6] 1/s²")?;

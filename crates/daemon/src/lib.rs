@@ -14,3 +14,24 @@ pub mod notify;
 pub mod rt;
 pub mod spsc;
 pub mod transport;
+pub mod controller;
+pub mod daemon;
+pub mod safety;
+pub mod sim;
+pub mod walk;
+
+/// Loads the configuration from `path` (or the embedded default) and applies an instance override.
+pub fn load_config(
+    path: Option<&std::path::Path>,
+    instance: Option<&str>,
+) -> Result<config::Config, config::ConfigError> {
+    let mut cfg = match path {
+        Some(p) => config::Config::from_file(p)?,
+        None => config::Config::default_config(),
+    };
+    if let Some(i) = instance {
+        cfg.instance.name = i.to_string();
+        cfg.validate()?;
+    }
+    Ok(cfg)
+}

@@ -1,0 +1,577 @@
+//! The controller: one pure struct, `Controller::step(t_ns, &SensorFrame) -> (CommandFrame,
+//! StatusFrame)`, with time passed in. The same code runs in the 1 kHz thread, in tests faster
+//! than real time, and on a replayed log (bit for bit: no clock, no randomness, no I/O inside).
+//!
+//! # Stages of one step (each a separate call below)
+//! 1. **check** ([`crate::safety::Supervisor::check`]): stale, NaN, range, sequence, time, driver.
+//! 2. **gait state and locks** (knee-core [`GaitStateMachine::step`]): the insole state machine of
+//!    Flynn §4.2 and the lock schedule of Fig. 17 (WA at heel strike, WA→ET at the CoP threshold,
+//!    ET open past a knee angle or at toe-off). In its fallback both insoles are distrusted and
+//!    the ankle torque is zero.
+//! 3. **phase** ([`PhaseEstimator`]): `φ_g = (t − t_hs) / T̂`, where `t_hs` is the last prosthesis
+//!    heel strike and `T̂` the stride estimate, updated at every heel strike by
+//!    `T̂ ← T̂ + g (T_meas − T̂)` when `T_meas` is within `[stride_min_s, stride_max_s]`. Past
+//!    `stride_max_s` without a heel strike the user has stopped: phase 0 (heel-strike torque ≈ 0).
+//! 4. **desired torque**: `τ_d = s · f · τ_ref(φ_g)` with `τ_ref` the reference gait scaled to the
+//!    user's mass (N·m), `f` the configured fraction, `s` the fade factor (1, or falling to 0
+//!    after SIGTERM). The actuator supplies `τ_a = τ_d − τ_ET − τ_p`, where `τ_ET` is the ET
+//!    cable's ankle torque (knee-core [`EtCable::state`], from the measured lock state and the
+//!    angles at engagement; ≤ 0) and `τ_p = −Σ kᵢ θⁱ` a parallel spring's (Realmuto Eq. 4) where
+//!    configured. `|τ_a|` is limited to `limits.torque_max_nm`.
+//! 5. **MACCEPA inverse** (ankle-core [`MaccepaAt::inverse`]): `α* = T⁻¹(τ_a, P)` on the rising
+//!    branch (Flynn Eqs 1–3). Beyond the reach, `α*` is clipped to `±α*_peak` and flagged; past
+//!    `safety.unreachable_cycles` consecutive cycles that is an **unreachable torque** fault.
+//!    `α*` is limited to `[alpha_min, alpha_max]`.
+//! 6. **moment-arm set-point**: `φ* = θ + α*` (Flynn §2.1.1: the lever angle relative to the
+//!    shank, the motor's coordinate).
+//! 7. **PID** ([`PositionPid`], Flynn Fig. 5: the moment-arm position error through a PID gives the
+//!    EPOS velocity set-point): `φ̇_cmd = φ̇*_ff + k_p e + k_i ∫e + k_d ė_f`, `e = φ* − φ`, then
+//!    `ω_cmd = N φ̇_cmd` at the motor shaft (N = gearbox × final stage), limited in range and in
+//!    rate (`limits.motor_velocity_max_rad_s`, `limits.motor_accel_max_rad_s2`).
+//! 8. **safety** ([`crate::safety::Supervisor::latch`]): latched faults replace the command by the
+//!    safe state (motor held, locks safe).
+//!
+//! The measured torque in the status is the load-cell force times the MACCEPA's torque per unit
+//! spring force at the measured deflection: `τ_m = F · T(α_m, P)/F_k(α_m, P)`, with
+//! `α_m = φ − θ` (Fig. 5: "the force on the spring is measured using a load cell and the output
+//! torque is calculated").
+//!
+//! `step` allocates nothing and its work is bounded (the MACCEPA inverse is capped at
+//! `ankle_core::maccepa::MAX_ITERATIONS`; the state machine reads two 64-channel insoles).
+
+use crate::config::{Config, ConfigError};
+use crate::safety::Supervisor;
+use ankle_core::GaitCycle;
+use ankle_core::maccepa::{Maccepa, MaccepaAt, MaccepaParams};
+use ankle_msgs::{CommandFrame, SensorFrame, StatusFrame, fault, gait_state, lock, mode};
+use knee_core::springs::EtCable;
+use knee_core::{
+    Channels, ContactSettings, FootInput, GaitConfig, GaitInputs, GaitState, GaitStateMachine, Side, Tunables,
+};
+
+/// Why a controller could not be built from a configuration.
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error("config key `reference.gait` = {path:?}: {message}")]
+    Gait { path: String, message: String },
+    #[error("config section `[maccepa]`: {0}")]
+    Maccepa(String),
+    #[error("config section `[gait]`: {0}")]
+    GaitMachine(String),
+    #[error("config section `[energy_transfer]`: {0}")]
+    EnergyTransfer(String),
+}
+
+/// Loads a reference stride by name (`winter1991`, `winter2009`) or CSV path.
+pub fn load_gait(name: &str) -> Result<GaitCycle, BuildError> {
+    match name {
+        "winter1991" => Ok(GaitCycle::winter1991()),
+        "winter2009" => Ok(GaitCycle::winter2009()),
+        path => GaitCycle::from_csv(path).map_err(|e| BuildError::Gait { path: path.into(), message: e.to_string() }),
+    }
+}
+
+/// Overall gear ratio from the motor shaft to the moment arm for a `[motor]` choice.
+pub fn gear_ratio(cfg: &Config) -> f64 {
+    let planetary = match cfg.motor.choice.as_str() {
+        "ec4pole30_14" => 14.0,
+        _ => 86.0,
+    };
+    planetary * cfg.motor.final_stage_ratio
+}
+
+/// The MACCEPA of `[maccepa]`, at its configured pretension.
+pub fn maccepa_from(cfg: &Config) -> Result<MaccepaAt, BuildError> {
+    let m = &cfg.maccepa;
+    let params = MaccepaParams {
+        lever_m: m.lever_b_mm * 1e-3,
+        linkage_m: m.linkage_a_mm * 1e-3,
+        spring_n_per_m: m.spring_rate_n_per_m,
+    };
+    let mac = Maccepa::new(params).map_err(|e| BuildError::Maccepa(e.to_string()))?;
+    mac.at(m.pretension_mm * 1e-3).map_err(|e| BuildError::Maccepa(e.to_string()))
+}
+
+/// The ET cable of `[energy_transfer]`, if fitted.
+pub fn et_cable_from(cfg: &Config) -> Result<Option<EtCable>, BuildError> {
+    let e = &cfg.energy_transfer;
+    if !e.enabled {
+        return Ok(None);
+    }
+    let c = EtCable {
+        stiffness_n_per_m: e.stiffness_n_per_m,
+        knee_lever_m: e.knee_lever_mm * 1e-3,
+        release_knee_rad: e.release_knee_deg.to_radians(),
+        heel_lever_m: e.heel_lever_mm * 1e-3,
+        heel_lever_angle_rad: e.heel_lever_angle_deg.to_radians(),
+    };
+    c.validate().map_err(|e| BuildError::EnergyTransfer(e.to_string()))?;
+    Ok(Some(c))
+}
+
+/// The gait-state machine configuration of `[gait]`.
+pub fn gait_config_from(cfg: &Config) -> GaitConfig {
+    let g = &cfg.gait;
+    GaitConfig {
+        prosthesis_side: if g.prosthesis_side == "left" { Side::Left } else { Side::Right },
+        tunables: Tunables {
+            contact: ContactSettings {
+                on_n: g.contact_on_n,
+                off_n: g.contact_off_n,
+                debounce_s: g.contact_debounce_ms * 1e-3,
+            },
+            cop_threshold_m: g.cop_threshold_mm * 1e-3,
+            et_release_knee_rad: g.et_release_knee_deg.to_radians(),
+            max_state_s: g.max_state_s,
+            dropout_grace_s: g.dropout_grace_ms * 1e-3,
+        },
+        ..GaitConfig::default()
+    }
+}
+
+/// Gait phase from heel strikes, adapting to the user's stride time (module docs, stage 3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhaseEstimator {
+    stride_s: f64,
+    min_s: f64,
+    max_s: f64,
+    gain: f64,
+    last_hs_s: Option<f64>,
+    strikes: u64,
+}
+
+impl PhaseEstimator {
+    /// Starts with `stride_s`, accepting measured strides in `[min_s, max_s]`.
+    pub fn new(stride_s: f64, min_s: f64, max_s: f64, gain: f64) -> Self {
+        Self { stride_s, min_s, max_s, gain, last_hs_s: None, strikes: 0 }
+    }
+    /// A prosthesis heel strike at `t_s`.
+    pub fn heel_strike(&mut self, t_s: f64) {
+        if let Some(prev) = self.last_hs_s {
+            let measured = t_s - prev;
+            if measured < self.min_s {
+                return; // a bounce, not a stride: keep the earlier heel strike
+            }
+            if measured <= self.max_s {
+                self.stride_s += self.gain * (measured - self.stride_s);
+            }
+        }
+        self.last_hs_s = Some(t_s);
+        self.strikes += 1;
+    }
+    /// Phase in [0, 1) at `t_s`, or `None` before the first heel strike or after a stop.
+    pub fn phase(&self, t_s: f64) -> Option<f64> {
+        let hs = self.last_hs_s?;
+        let dt = t_s - hs;
+        if !(dt >= 0.0) || dt > self.max_s {
+            return None;
+        }
+        Some((dt / self.stride_s).min(0.999_999))
+    }
+    /// Current stride estimate, s.
+    pub fn stride_s(&self) -> f64 {
+        self.stride_s
+    }
+    /// Heel strikes accepted.
+    pub fn strikes(&self) -> u64 {
+        self.strikes
+    }
+}
+
+/// The moment-arm position loop (module docs, stage 7). Works in joint-side rad and rad/s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionPid {
+    kp: f64,
+    ki: f64,
+    kd: f64,
+    feedforward: bool,
+    integral_limit: f64,
+    /// Derivative filter coefficient a = dt / (dt + 1/(2π f_c)).
+    deriv_a: f64,
+    integral: f64,
+    prev_error: Option<f64>,
+    deriv: f64,
+    prev_setpoint: Option<f64>,
+    ff: f64,
+}
+
+impl PositionPid {
+    /// From `[pid]` at control period `dt`.
+    pub fn new(cfg: &Config) -> Self {
+        let p = &cfg.pid;
+        let dt = cfg.period_s();
+        let tau = 1.0 / (2.0 * std::f64::consts::PI * p.derivative_cutoff_hz);
+        Self {
+            kp: p.kp_per_s,
+            ki: p.ki_per_s2,
+            kd: p.kd,
+            feedforward: p.feedforward,
+            integral_limit: p.integral_limit_deg_s.to_radians(),
+            deriv_a: dt / (dt + tau),
+            integral: 0.0,
+            prev_error: None,
+            deriv: 0.0,
+            prev_setpoint: None,
+            ff: 0.0,
+        }
+    }
+    /// Clears the integral and the derivative history (after a safe state).
+    pub fn reset(&mut self) {
+        self.integral = 0.0;
+        self.prev_error = None;
+        self.deriv = 0.0;
+        self.prev_setpoint = None;
+        self.ff = 0.0;
+    }
+    /// Joint-side velocity command, rad/s, for set-point `sp` and measurement `pv` (rad), period
+    /// `dt`; `saturated` freezes the integral (anti-windup).
+    pub fn update(&mut self, sp: f64, pv: f64, dt: f64, saturated: bool) -> f64 {
+        let e = sp - pv;
+        if !saturated {
+            self.integral = (self.integral + self.ki * e * dt).clamp(-self.integral_limit, self.integral_limit);
+        }
+        let de = self.prev_error.map_or(0.0, |p| (e - p) / dt);
+        self.prev_error = Some(e);
+        self.deriv += self.deriv_a * (de - self.deriv);
+        if self.feedforward {
+            let v = self.prev_setpoint.map_or(0.0, |p| (sp - p) / dt);
+            self.ff += self.deriv_a * (v - self.ff);
+        }
+        self.prev_setpoint = Some(sp);
+        self.ff + self.kp * e + self.integral + self.kd * self.deriv
+    }
+}
+
+/// SI parameters derived once from the configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Params {
+    dt_s: f64,
+    torque_fraction: f64,
+    torque_max_nm: f64,
+    alpha_min: f64,
+    alpha_max: f64,
+    gear_ratio: f64,
+    motor_vel_max: f64,
+    motor_accel_max: f64,
+    unreachable_cycles: u32,
+    safe_wa: u32,
+    safe_et: u32,
+    fade_ns: u64,
+    parallel: [f64; 8],
+    parallel_n: usize,
+}
+
+/// The controller (module docs).
+#[derive(Debug, Clone)]
+pub struct Controller {
+    p: Params,
+    reference: GaitCycle,
+    actuator: MaccepaAt,
+    et: Option<EtCable>,
+    gait: GaitStateMachine,
+    phase: PhaseEstimator,
+    pid: PositionPid,
+    safety: Supervisor,
+    seq: u64,
+    last_motor_cmd: f64,
+    unreachable_run: u32,
+    et_lock_angles: Option<(f64, f64)>,
+    fade_start_ns: Option<u64>,
+    forced_stop: bool,
+    finished: bool,
+    channels_p: Channels,
+    channels_s: Channels,
+}
+
+impl Controller {
+    /// Builds the controller; every error names the configuration key or section.
+    pub fn new(cfg: &Config) -> Result<Self, BuildError> {
+        cfg.validate()?;
+        let reference = load_gait(&cfg.reference.gait)?
+            .scaled_to(cfg.user.mass_kg, cfg.user.stride_s)
+            .map_err(|e| BuildError::Gait { path: cfg.reference.gait.clone(), message: e.to_string() })?;
+        let actuator = maccepa_from(cfg)?;
+        let et = et_cable_from(cfg)?;
+        let gait =
+            GaitStateMachine::new(gait_config_from(cfg)).map_err(|e| BuildError::GaitMachine(e.to_string()))?;
+        let mut parallel = [0.0; 8];
+        let mut parallel_n = 0;
+        if cfg.parallel_spring.enabled {
+            for (i, &k) in cfg.parallel_spring.coefficients_nm.iter().enumerate() {
+                parallel[i] = k;
+            }
+            parallel_n = cfg.parallel_spring.coefficients_nm.len();
+        }
+        let lock_of = |s: &str| if s == "locked" { lock::LOCKED } else { lock::UNLOCKED };
+        let u = &cfg.user;
+        Ok(Self {
+            p: Params {
+                dt_s: cfg.period_s(),
+                torque_fraction: cfg.reference.torque_fraction,
+                torque_max_nm: cfg.limits.torque_max_nm,
+                alpha_min: cfg.limits.alpha_min_deg.to_radians(),
+                alpha_max: cfg.limits.alpha_max_deg.to_radians(),
+                gear_ratio: gear_ratio(cfg),
+                motor_vel_max: cfg.limits.motor_velocity_max_rad_s,
+                motor_accel_max: cfg.limits.motor_accel_max_rad_s2,
+                unreachable_cycles: cfg.safety.unreachable_cycles,
+                safe_wa: lock_of(&cfg.safety.safe_wa_lock),
+                safe_et: lock_of(&cfg.safety.safe_et_lock),
+                fade_ns: (cfg.safety.fade_out_ms * 1e6) as u64,
+                parallel,
+                parallel_n,
+            },
+            reference,
+            actuator,
+            et,
+            gait,
+            phase: PhaseEstimator::new(u.stride_s, u.stride_min_s, u.stride_max_s, u.stride_adapt_gain),
+            pid: PositionPid::new(cfg),
+            safety: Supervisor::new(cfg),
+            seq: 0,
+            last_motor_cmd: 0.0,
+            unreachable_run: 0,
+            et_lock_angles: None,
+            fade_start_ns: None,
+            forced_stop: false,
+            finished: false,
+            channels_p: [0.0; knee_core::CHANNELS],
+            channels_s: [0.0; knee_core::CHANNELS],
+        })
+    }
+
+    /// Starts the SIGTERM fade-out at `t_ns` (idempotent).
+    pub fn request_stop(&mut self, t_ns: u64) {
+        self.fade_start_ns.get_or_insert(t_ns);
+    }
+
+    /// Ends the fade at once (a second SIGTERM): the next step publishes the final STOPPED
+    /// frame (motor held, locks safe) and [`Self::finished`] turns true.
+    pub fn force_stop(&mut self) {
+        self.forced_stop = true;
+    }
+
+    /// True once the fade-out has completed and the final (STOPPED) frame was produced.
+    pub fn finished(&self) -> bool {
+        self.finished
+    }
+
+    /// The torque scale at `t_ns`: 1 in normal running, falling linearly to 0 over the fade.
+    fn torque_scale(&self, t_ns: u64) -> f64 {
+        if self.forced_stop {
+            return 0.0;
+        }
+        match self.fade_start_ns {
+            None => 1.0,
+            Some(_) if self.p.fade_ns == 0 => 0.0,
+            Some(t0) => (1.0 - t_ns.saturating_sub(t0) as f64 / self.p.fade_ns as f64).clamp(0.0, 1.0),
+        }
+    }
+
+    /// One control cycle at controller time `t_ns` with the newest sensor frame `s` (module docs).
+    pub fn step(&mut self, t_ns: u64, s: &SensorFrame) -> (CommandFrame, StatusFrame) {
+        self.seq += 1;
+        let t_s = t_ns as f64 * 1e-9;
+        let dt = self.p.dt_s;
+
+        // 1. check
+        let mut bits = self.safety.check(s);
+        let started = self.safety.started();
+        let usable = started && bits & fault::SAFETY_MASK == 0;
+
+        // 2. gait state and lock schedule (only on a frame that passed the checks)
+        let (state, locks, heel_strike) = if usable {
+            for (d, v) in self.channels_p.iter_mut().zip(s.insole_prosthesis_n.iter()) {
+                *d = *v as f64;
+            }
+            for (d, v) in self.channels_s.iter_mut().zip(s.insole_sound_n.iter()) {
+                *d = *v as f64;
+            }
+            let (p, so) = (FootInput::Channels(self.channels_p), FootInput::Channels(self.channels_s));
+            let (left, right) = match self.gait.prosthesis_side() {
+                Side::Right => (so, p),
+                Side::Left => (p, so),
+            };
+            let out = self.gait.step(t_s, &GaitInputs { left, right, knee_angle_rad: s.knee_angle_rad });
+            (out.state, out.commands, out.events.contains(knee_core::Events::HEEL_STRIKE))
+        } else {
+            (self.gait.state(), knee_core::LockCommands { wa_lock: true, et_lock: false }, false)
+        };
+
+        // 3. phase
+        if heel_strike {
+            self.phase.heel_strike(t_s);
+        }
+        let phase = if state == GaitState::Fallback { None } else { self.phase.phase(t_s) };
+
+        // 4. desired torque and the actuator's share
+        let scale = self.torque_scale(t_ns);
+        let tau_d = match phase {
+            Some(ph) => scale * self.p.torque_fraction * self.reference.sample(ph).ankle_torque_nm,
+            None => 0.0,
+        };
+        let tau_et = self.et_share(s);
+        let tau_p = self.parallel_torque(s.ankle_angle_rad);
+        let mut tau_a = tau_d - tau_et - tau_p;
+        if tau_a.abs() > self.p.torque_max_nm {
+            tau_a = self.p.torque_max_nm.copysign(tau_a);
+            bits |= fault::LIMITED;
+        }
+
+        // 5. MACCEPA inverse (rising branch), clipped at the reach
+        let (mut alpha, reachable) = self.actuator.inverse_clipped(tau_a);
+        if !alpha.is_finite() {
+            alpha = 0.0;
+        }
+        if reachable {
+            self.unreachable_run = 0;
+        } else {
+            self.unreachable_run = self.unreachable_run.saturating_add(1);
+            bits |= fault::LIMITED;
+            if usable && self.unreachable_run > self.p.unreachable_cycles {
+                bits |= fault::UNREACHABLE_TORQUE;
+            }
+        }
+        if alpha < self.p.alpha_min || alpha > self.p.alpha_max {
+            alpha = alpha.clamp(self.p.alpha_min, self.p.alpha_max);
+            bits |= fault::LIMITED;
+        }
+
+        // 6. moment-arm set-point relative to the shank
+        let phi_sp = s.ankle_angle_rad + alpha;
+
+        // 8 (latch first, so the PID is not run into a safe state)
+        let latched = self.safety.latch(t_ns, bits);
+        // A fade has nothing to fade when no torque is being delivered (starting or safe).
+        let fade_done = self.forced_stop
+            || (self.fade_start_ns.is_some() && (scale == 0.0 || latched != 0 || !started));
+        let m = if fade_done {
+            mode::STOPPED
+        } else if !started {
+            mode::STARTING
+        } else if latched != 0 {
+            mode::SAFE
+        } else if self.fade_start_ns.is_some() {
+            mode::FADE_OUT
+        } else {
+            mode::RUNNING
+        };
+
+        // 7. PID → motor velocity, with range and rate limits
+        let (motor_cmd, wa, et) = if m == mode::RUNNING || m == mode::FADE_OUT {
+            let prev = self.last_motor_cmd;
+            let sat_prev = prev.abs() >= self.p.motor_vel_max;
+            let joint = self.pid.update(phi_sp, s.moment_arm_angle_rad, dt, sat_prev);
+            let mut w = joint * self.p.gear_ratio;
+            if w.abs() > self.p.motor_vel_max {
+                w = self.p.motor_vel_max.copysign(w);
+                bits |= fault::LIMITED;
+            }
+            let dmax = self.p.motor_accel_max * dt;
+            if (w - prev).abs() > dmax {
+                w = prev + dmax.copysign(w - prev);
+                bits |= fault::LIMITED;
+            }
+            let lk = |b: bool| if b { lock::LOCKED } else { lock::UNLOCKED };
+            (w, lk(locks.wa_lock), lk(locks.et_lock))
+        } else {
+            self.pid.reset();
+            (0.0, self.p.safe_wa, self.p.safe_et)
+        };
+        self.last_motor_cmd = motor_cmd;
+        if m == mode::STOPPED {
+            self.finished = true;
+        }
+
+        let cmd = CommandFrame {
+            mode: m,
+            seq: self.seq,
+            sensor_seq: s.seq,
+            t_command_ns: t_ns,
+            motor_velocity_rad_s: motor_cmd,
+            moment_arm_setpoint_rad: phi_sp,
+            pretension_setpoint_m: self.actuator.pretension_m(),
+            wa_lock_cmd: wa,
+            et_lock_cmd: et,
+            fault_bits: bits,
+            ..CommandFrame::default()
+        };
+        let status = StatusFrame {
+            mode: m,
+            seq: self.seq,
+            sensor_seq: s.seq,
+            t_ns,
+            gait_state: msg_state(state),
+            fault_bits: bits,
+            latched_fault_bits: latched,
+            phase: phase.unwrap_or(0.0),
+            stride_s: self.phase.stride_s(),
+            heel_strikes: self.phase.strikes(),
+            desired_torque_nm: tau_d,
+            actuator_torque_nm: tau_a,
+            measured_torque_nm: self.measured_torque(s),
+            alpha_setpoint_rad: alpha,
+            moment_arm_setpoint_rad: phi_sp,
+            torque_scale: scale,
+            sensor_age_ns: t_ns.saturating_sub(s.t_sample_ns),
+            ..StatusFrame::default()
+        };
+        (cmd, status)
+    }
+
+    /// The ET cable's ankle torque (≤ 0) from the measured lock state.
+    fn et_share(&mut self, s: &SensorFrame) -> f64 {
+        let Some(c) = self.et else { return 0.0 };
+        if s.et_lock_state != lock::LOCKED {
+            self.et_lock_angles = None;
+            return 0.0;
+        }
+        let (k0, a0) = *self.et_lock_angles.get_or_insert((s.knee_angle_rad, s.ankle_angle_rad));
+        let t = c.state(s.knee_angle_rad, s.ankle_angle_rad, k0, a0).ankle_torque_nm;
+        if t.is_finite() { t } else { 0.0 }
+    }
+
+    /// Parallel spring torque `T_p = −Σ kᵢ θⁱ` (Realmuto Eq. 4), N·m.
+    fn parallel_torque(&self, theta: f64) -> f64 {
+        let mut acc = 0.0;
+        let mut pow = theta;
+        for &k in &self.p.parallel[..self.p.parallel_n] {
+            acc += k * pow;
+            pow *= theta;
+        }
+        -acc
+    }
+
+    /// Load-cell torque (module docs).
+    fn measured_torque(&self, s: &SensorFrame) -> f64 {
+        let alpha = s.moment_arm_angle_rad - s.ankle_angle_rad;
+        let m = self.actuator.maccepa();
+        let f_model = m.spring_force_n(alpha, s.pretension_m);
+        if !(f_model.abs() > 1e-9) {
+            return 0.0;
+        }
+        s.spring_force_n * m.torque(alpha, s.pretension_m) / f_model
+    }
+
+    /// The actuator model (for the simulator and tests).
+    pub fn actuator(&self) -> &MaccepaAt {
+        &self.actuator
+    }
+    /// The scaled reference.
+    pub fn reference(&self) -> &GaitCycle {
+        &self.reference
+    }
+}
+
+/// knee-core's state as the wire value.
+pub fn msg_state(s: GaitState) -> u32 {
+    match s {
+        GaitState::Swing => gait_state::SW,
+        GaitState::EarlyStance => gait_state::ES,
+        GaitState::MidStance => gait_state::MS,
+        GaitState::LateStance => gait_state::LS,
+        GaitState::Fallback => gait_state::UNKNOWN,
+    }
+}

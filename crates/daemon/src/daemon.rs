@@ -1,0 +1,266 @@
+//! `ankled run`: the control thread and its supervisor thread.
+//!
+//! * The **main thread** loads nothing itself (the configuration and the controller are built by
+//!   the caller, so a bad config fails before anything starts), locks memory, starts the control
+//!   thread, waits for it to be ready, sends `READY=1`, then every 50 ms: checks the loop's
+//!   heartbeat and sends `WATCHDOG=1` only if the loop advanced by at least half the expected
+//!   cycles since the last ping; a `STATUS=` line each second; and on the loop's exit
+//!   `STOPPING=1` and the timing summary.
+//! * The **control thread** creates its iceoryx2 ports (setup; may allocate), applies SCHED_FIFO
+//!   and the affinity, pre-faults its stack, then runs the loop: sleep to the absolute deadline
+//!   (`clock_nanosleep(TIMER_ABSTIME)`), take the newest sensor frame, `Controller::step`,
+//!   publish command and status, push the cycle to the recorder queue (non-blocking), record the
+//!   timing in lock-free histograms. No allocation, no lock, no blocking I/O in the loop.
+//! * SIGTERM/SIGINT: the first starts the fade-out (the loop exits when it has published the
+//!   final STOPPED frame); a second ends it at once with the STOPPED (safe) frame.
+//!
+//! Overruns: a cycle that wakes after the *next* deadline is an overrun; the missed deadlines
+//! are skipped (not run in a burst) and counted.
+
+use crate::config::Config;
+use crate::controller::Controller;
+use crate::histogram::Histogram;
+use crate::rt::{self, RtOutcome, RtRequest};
+use crate::spsc::{CycleRecord, Producer};
+use crate::{notify, transport};
+use ankle_msgs::{CommandFrame, SensorFrame, StatusFrame, fault, mode, services};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering::Relaxed};
+use std::time::Duration;
+
+/// Figures shared by the control thread with the supervisor (all lock-free).
+#[derive(Debug, Default)]
+pub struct LoopShared {
+    pub heartbeat: AtomicU64,
+    pub mode: AtomicU32,
+    pub latched: AtomicU32,
+    pub heel_strikes: AtomicU64,
+    pub overruns: AtomicU64,
+    pub degraded: AtomicU32,
+    pub lateness: Histogram,
+    pub compute: Histogram,
+    pub done: AtomicBool,
+}
+
+/// Options of `ankled run` beyond the configuration.
+#[derive(Debug, Default)]
+pub struct RunOptions {
+    /// Stop (as on SIGTERM) after this many cycles; `None` = run until signalled.
+    pub max_cycles: Option<u64>,
+    /// Recorder hook: the loop pushes every cycle here without blocking (issue 7).
+    pub recorder: Option<Producer<CycleRecord>>,
+}
+
+/// What a run did, for the exit summary.
+#[derive(Debug)]
+pub struct RunReport {
+    pub cycles: u64,
+    pub overruns: u64,
+    pub final_mode: u32,
+    pub latched: u32,
+    pub degraded: u32,
+    pub lateness: crate::histogram::Summary,
+    pub compute: crate::histogram::Summary,
+    pub warnings: Vec<String>,
+    pub recorder_dropped: u64,
+}
+
+/// Runs the daemon until the control loop ends (signal or `max_cycles`).
+pub fn run(cfg: Config, controller: Controller, opts: RunOptions) -> anyhow::Result<RunReport> {
+    rt::install_terminate_handler()?;
+    let mut outcome = RtOutcome::default();
+    if cfg.loop_.mlockall {
+        rt::lock_memory(&mut outcome);
+    }
+    let shared = Arc::new(LoopShared::default());
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<RtOutcome, String>>();
+    let sh = shared.clone();
+    let cfg2 = cfg.clone();
+    let handle = std::thread::Builder::new()
+        .name("ankled-rt".into())
+        .stack_size(1 << 20)
+        .spawn(move || control_thread(cfg2, controller, opts, sh, ready_tx))?;
+
+    let thread_outcome = match ready_rx.recv_timeout(Duration::from_secs(10)) {
+        Ok(Ok(o)) => o,
+        Ok(Err(e)) => {
+            let _ = handle.join();
+            anyhow::bail!("{e}");
+        }
+        Err(_) => anyhow::bail!("the control thread did not start within 10 s"),
+    };
+    outcome.degraded_bits |= thread_outcome.degraded_bits;
+    outcome.warnings.extend(thread_outcome.warnings);
+    shared.degraded.store(outcome.degraded_bits, Relaxed);
+    for w in &outcome.warnings {
+        eprintln!("ankled: warning: {w}");
+    }
+    let period_ns = (1e9 / cfg.loop_.rate_hz) as u64;
+    notify::ready(&format!(
+        "running {} Hz on {}/*{}",
+        cfg.loop_.rate_hz,
+        cfg.instance.name,
+        if outcome.degraded_bits != 0 { " (degraded)" } else { "" }
+    ));
+
+    // Supervisor loop.
+    let watchdog = notify::watchdog_period();
+    let ping_every = watchdog.map(|w| w / 2).unwrap_or(Duration::from_millis(500));
+    let mut last_ping = std::time::Instant::now();
+    let mut last_beat = shared.heartbeat.load(Relaxed);
+    let mut last_status = std::time::Instant::now();
+    while !shared.done.load(Relaxed) {
+        std::thread::sleep(Duration::from_millis(20));
+        let now = std::time::Instant::now();
+        if now - last_ping >= ping_every {
+            let beat = shared.heartbeat.load(Relaxed);
+            let expected = (now - last_ping).as_nanos() as u64 / period_ns;
+            if beat.saturating_sub(last_beat) >= expected / 2 {
+                notify::watchdog();
+            } else {
+                eprintln!(
+                    "ankled: control loop stalled ({} of {} cycles): withholding WATCHDOG=1",
+                    beat - last_beat,
+                    expected
+                );
+            }
+            last_beat = beat;
+            last_ping = now;
+        }
+        if now - last_status >= Duration::from_secs(1) {
+            notify::status(&status_line(&shared));
+            last_status = now;
+        }
+    }
+    let (cycles, dropped) = handle.join().map_err(|_| anyhow::anyhow!("the control thread panicked"))?;
+    let report = RunReport {
+        cycles,
+        overruns: shared.overruns.load(Relaxed),
+        final_mode: shared.mode.load(Relaxed),
+        latched: shared.latched.load(Relaxed),
+        degraded: outcome.degraded_bits,
+        lateness: shared.lateness.summary(),
+        compute: shared.compute.summary(),
+        warnings: outcome.warnings,
+        recorder_dropped: dropped,
+    };
+    notify::stopping(&format!("stopped after {cycles} cycles"));
+    Ok(report)
+}
+
+/// One `STATUS=` line.
+pub fn status_line(sh: &LoopShared) -> String {
+    let m = sh.mode.load(Relaxed);
+    let names = ["starting", "running", "SAFE", "fade-out", "stopped"];
+    let latched = sh.latched.load(Relaxed);
+    let mut faults = String::new();
+    for (b, n) in fault::NAMES {
+        if latched & b != 0 {
+            faults.push_str(n);
+            faults.push(' ');
+        }
+    }
+    let l = sh.lateness.summary();
+    format!(
+        "{} cycles={} heel_strikes={} lateness p99={:.0}µs max={:.0}µs overruns={}{}",
+        names.get(m as usize).unwrap_or(&"?"),
+        sh.heartbeat.load(Relaxed),
+        sh.heel_strikes.load(Relaxed),
+        l.p99_ns as f64 / 1e3,
+        l.max_ns as f64 / 1e3,
+        sh.overruns.load(Relaxed),
+        if faults.is_empty() { String::new() } else { format!(" latched: {}", faults.trim_end()) }
+    )
+}
+
+fn control_thread(
+    cfg: Config,
+    mut ctl: Controller,
+    mut opts: RunOptions,
+    sh: Arc<LoopShared>,
+    ready: std::sync::mpsc::Sender<Result<RtOutcome, String>>,
+) -> (u64, u64) {
+    // --- setup (may allocate) ---
+    let inst = cfg.instance.name.clone();
+    let ports = (|| -> Result<_, transport::TransportError> {
+        let node = transport::node(&format!("ankled_{inst}"))?;
+        let sub = transport::subscriber::<SensorFrame>(&node, &inst, services::SENSOR)?;
+        let cmd = transport::publisher::<CommandFrame>(&node, &inst, services::COMMAND)?;
+        let st = transport::publisher::<StatusFrame>(&node, &inst, services::STATUS)?;
+        Ok((node, sub, cmd, st))
+    })();
+    let (_node, sub, cmd_pub, st_pub) = match ports {
+        Ok(p) => p,
+        Err(e) => {
+            let _ = ready.send(Err(e.to_string()));
+            sh.done.store(true, Relaxed);
+            return (0, 0);
+        }
+    };
+    let mut outcome = RtOutcome::default();
+    rt::make_current_thread_realtime(
+        &RtRequest { fifo_priority: cfg.loop_.sched_fifo_priority, mlockall: cfg.loop_.mlockall, cpu: cfg.loop_.cpu },
+        &mut outcome,
+    );
+    let degraded = outcome.degraded_bits;
+    let _ = ready.send(Ok(outcome));
+
+    // --- the loop: no allocation, no lock, no blocking I/O below ---
+    let period = (1e9 / cfg.loop_.rate_hz) as u64;
+    let mut sensor = SensorFrame { seq: 0, ..SensorFrame::default() };
+    let mut rec = CycleRecord::default();
+    let mut cycles = 0u64;
+    let mut overruns = 0u64;
+    let mut last_compute = 0u64;
+    let mut stop_requested = false;
+    let mut deadline = rt::now_ns() + period;
+    loop {
+        rt::sleep_until_ns(deadline);
+        let wake = rt::now_ns();
+        let late = wake.saturating_sub(deadline);
+        if late >= period {
+            let missed = late / period;
+            overruns += missed;
+            deadline += missed * period;
+        }
+        transport::newest(&sub, &mut sensor);
+
+        let term = rt::terminate_count();
+        let limit_hit = opts.max_cycles.is_some_and(|m| cycles >= m);
+        if (term >= 1 || limit_hit) && !stop_requested {
+            ctl.request_stop(wake);
+            stop_requested = true;
+        }
+        if term >= 2 {
+            ctl.force_stop();
+        }
+        let (cmd, mut st) = ctl.step(wake, &sensor);
+        st.wake_lateness_ns = late;
+        st.compute_ns = last_compute;
+        st.overruns = overruns;
+        st.degraded_bits = degraded;
+        transport::send(&cmd_pub, &cmd);
+        transport::send(&st_pub, &st);
+        if let Some(r) = opts.recorder.as_mut() {
+            rec.sensor = sensor;
+            rec.command = cmd;
+            rec.status = st;
+            r.push(&rec);
+        }
+        cycles += 1;
+        sh.heartbeat.store(cycles, Relaxed);
+        sh.mode.store(st.mode, Relaxed);
+        sh.latched.store(st.latched_fault_bits, Relaxed);
+        sh.heel_strikes.store(st.heel_strikes, Relaxed);
+        sh.overruns.store(overruns, Relaxed);
+        sh.lateness.record(late);
+        last_compute = rt::now_ns().saturating_sub(wake);
+        sh.compute.record(last_compute);
+        if ctl.finished() || st.mode == mode::STOPPED {
+            break;
+        }
+        deadline += period;
+    }
+    sh.done.store(true, Relaxed);
+    (cycles, opts.recorder.as_ref().map_or(0, |r| r.dropped()))
+}
