@@ -193,9 +193,17 @@ pub struct PositionPid {
     integral: f64,
     prev_error: Option<f64>,
     deriv: f64,
-    prev_setpoint: Option<f64>,
+    /// The last `FF_WINDOW` set-points (a ring), for the feed-forward velocity.
+    history: [f64; FF_WINDOW],
+    filled: usize,
+    head: usize,
     ff: f64,
 }
+
+/// Samples spanned by the feed-forward velocity estimate `(φ*_k − φ*_{k−W}) / (W dt)`: a 10 ms
+/// baseline at 1 kHz divides the set-point's encoder noise by W (a one-sample difference would
+/// amplify the quantum into hundreds of rad/s at the motor shaft) at a cost of W/2 samples of lag.
+pub const FF_WINDOW: usize = 10;
 
 impl PositionPid {
     /// From `[pid]` at control period `dt`.
@@ -213,7 +221,9 @@ impl PositionPid {
             integral: 0.0,
             prev_error: None,
             deriv: 0.0,
-            prev_setpoint: None,
+            history: [0.0; FF_WINDOW],
+            filled: 0,
+            head: 0,
             ff: 0.0,
         }
     }
@@ -222,7 +232,8 @@ impl PositionPid {
         self.integral = 0.0;
         self.prev_error = None;
         self.deriv = 0.0;
-        self.prev_setpoint = None;
+        self.filled = 0;
+        self.head = 0;
         self.ff = 0.0;
     }
     /// Joint-side velocity command, rad/s, for set-point `sp` and measurement `pv` (rad), period
@@ -236,10 +247,17 @@ impl PositionPid {
         self.prev_error = Some(e);
         self.deriv += self.deriv_a * (de - self.deriv);
         if self.feedforward {
-            let v = self.prev_setpoint.map_or(0.0, |p| (sp - p) / dt);
+            // history[head] is the oldest stored set-point once the ring is full.
+            let v = if self.filled == FF_WINDOW {
+                (sp - self.history[self.head]) / (FF_WINDOW as f64 * dt)
+            } else {
+                0.0
+            };
             self.ff += self.deriv_a * (v - self.ff);
         }
-        self.prev_setpoint = Some(sp);
+        self.history[self.head] = sp;
+        self.head = (self.head + 1) % FF_WINDOW;
+        self.filled = (self.filled + 1).min(FF_WINDOW);
         self.ff + self.kp * e + self.integral + self.kd * self.deriv
     }
 }
@@ -395,7 +413,11 @@ impl Controller {
                 Side::Left => (p, so),
             };
             let out = self.gait.step(t_s, &GaitInputs { left, right, knee_angle_rad: s.knee_angle_rad });
-            (out.state, out.commands, out.events.contains(knee_core::Events::HEEL_STRIKE))
+            // A heel strike counts only where the machine took it as one (SW → ES or MS); a
+            // contact edge in its fallback (e.g. standing up) is not a stride boundary.
+            let hs = out.events.contains(knee_core::Events::HEEL_STRIKE)
+                && matches!(out.state, GaitState::EarlyStance | GaitState::MidStance);
+            (out.state, out.commands, hs)
         } else {
             (self.gait.state(), knee_core::LockCommands { wa_lock: true, et_lock: false }, false)
         };

@@ -21,7 +21,7 @@ use crate::config::Config;
 use crate::controller::Controller;
 use crate::histogram::Histogram;
 use crate::rt::{self, RtOutcome, RtRequest};
-use crate::spsc::{CycleRecord, Producer};
+use crate::hook::{CycleRecord, CycleSink};
 use crate::{notify, transport};
 use ankle_msgs::{CommandFrame, SensorFrame, StatusFrame, fault, mode, services};
 use std::sync::Arc;
@@ -48,7 +48,7 @@ pub struct RunOptions {
     /// Stop (as on SIGTERM) after this many cycles; `None` = run until signalled.
     pub max_cycles: Option<u64>,
     /// Recorder hook: the loop pushes every cycle here without blocking (issue 7).
-    pub recorder: Option<Producer<CycleRecord>>,
+    pub recorder: Option<Box<dyn CycleSink>>,
 }
 
 /// What a run did, for the exit summary.
@@ -245,7 +245,7 @@ fn control_thread(
             rec.sensor = sensor;
             rec.command = cmd;
             rec.status = st;
-            r.push(&rec);
+            let _ = r.push(&rec);
         }
         cycles += 1;
         sh.heartbeat.store(cycles, Relaxed);

@@ -6,13 +6,13 @@
 //! * [`daemon`]: `ankled run` — the 1 kHz real-time thread, iceoryx2 ports, systemd notify.
 //! * [`sim`]: `ankle-sim` — the simulated prosthesis behind the same services.
 //! * [`walk`]: `ankled walk` — the main job: both processes, scored against ground truth.
-//! * [`config`], [`transport`], [`rt`], [`histogram`], [`spsc`], [`notify`]: plumbing.
+//! * [`config`], [`transport`], [`rt`], [`histogram`], [`hook`], [`notify`]: plumbing.
 
 pub mod config;
 pub mod histogram;
 pub mod notify;
 pub mod rt;
-pub mod spsc;
+pub mod hook;
 pub mod transport;
 pub mod controller;
 pub mod daemon;

@@ -1,52 +1,170 @@
 //! `ankled`: the prosthesis controller daemon.
 //!
-//! Until the 1 kHz loop lands, the default command prints a design summary of the default
-//! reference gait for an 80 kg user at one stride per second.
+//! ```text
+//! ankled run   [--config FILE] [--instance NAME] [--max-cycles N]   # the service (systemd)
+//! ankled walk  [--config FILE] [--strides N] [--motor CHOICE]      # the main job: sim + daemon
+//! ankled check-config FILE                                         # validate, print nothing else
+//! ankled print-default-config                                      # the embedded default TOML
+//! ```
+//! Exit codes: 0 success, 2 bad configuration (nothing started), 1 any other failure.
 
-use ankle_core::GaitCycle;
+use ankled::config::{Config, DEFAULT_TOML, MOTOR_CHOICES};
+use ankled::controller::Controller;
+use ankled::daemon::{RunOptions, run};
+use ankled::walk::{WalkOptions, run_and_record, score};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
-fn summary() -> Result<(), ankle_core::GaitError> {
-    let g = GaitCycle::winter1991().scaled_to(80.0, 1.0)?.resampled(1000)?;
-    let torque = g.ankle_torque_nm();
-    let (i_min, t_min) = torque
-        .iter()
-        .enumerate()
-        .fold((0, f64::INFINITY), |(bi, bv), (i, &v)| if v < bv { (i, v) } else { (bi, bv) });
-    let power = g.ankle_power_w();
-    let p_max = power.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let th = g.ankle_angle_rad();
-    let rom = th.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-        - th.iter().copied().fold(f64::INFINITY, f64::min);
-    let w = g.ankle_work_j();
-    let k = g.knee_work_j();
-    println!(
-        "reference gait: {} (source stride {:.4} s)",
-        g.name(),
-        GaitCycle::winter1991().stride_s()
-    );
-    println!("user: {:.0} kg, stride {:.3} s, {} samples", 80.0, g.stride_s(), g.len());
-    println!(
-        "peak ankle plantarflexor torque: {:.1} N·m at {:.1} % of the stride",
-        t_min,
-        g.gait_pct()[i_min]
-    );
-    println!("peak ankle power: {:.1} W", p_max);
-    println!("ankle range of motion: {:.1} deg", rom.to_degrees());
-    println!(
-        "ankle work per stride: +{:.2} J, {:.2} J, net {:.2} J",
-        w.positive, w.negative, w.net
-    );
-    println!("knee work per stride: +{:.2} J, {:.2} J, net {:.2} J", k.positive, k.negative, k.net);
-    Ok(())
+#[derive(Debug, Parser)]
+#[command(name = "ankled", version, about = "1 kHz controller daemon of the ankle-knee prosthesis")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Cmd>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Cmd {
+    /// Run the controller (as the systemd service does).
+    Run {
+        /// Configuration file (TOML); the embedded default when absent.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Override `instance.name` (the iceoryx2 service prefix).
+        #[arg(long)]
+        instance: Option<String>,
+        /// Stop (with the fade-out) after this many cycles.
+        #[arg(long)]
+        max_cycles: Option<u64>,
+    },
+    /// The main job: start the simulated prosthesis and the daemon as two processes, walk, score.
+    Walk {
+        /// Configuration file for both; the embedded default when absent.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Strides to walk (after one warm-up stride).
+        #[arg(long, default_value_t = 10)]
+        strides: u64,
+        /// Motor/gearbox choice (Flynn Fig. 6): re30_86, ec4pole30_86, ec4pole30_14.
+        #[arg(long)]
+        motor: Option<String>,
+        /// Extra argument for ankle-sim, e.g. `--sim-arg=--inject --sim-arg=nan@3`.
+        #[arg(long, allow_hyphen_values = true)]
+        sim_arg: Vec<String>,
+    },
+    /// Validate a configuration file.
+    CheckConfig { file: PathBuf },
+    /// Print the embedded default configuration.
+    PrintDefaultConfig,
+}
+
+fn bad_config(e: impl std::fmt::Display) -> ExitCode {
+    eprintln!("ankled: configuration rejected: {e}");
+    ExitCode::from(2)
 }
 
 fn main() -> ExitCode {
-    match summary() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("ankled: {e}");
-            ExitCode::FAILURE
+    let cli = Cli::parse();
+    match cli.command.unwrap_or(Cmd::Walk { config: None, strides: 10, motor: None, sim_arg: vec![] }) {
+        Cmd::Run { config, instance, max_cycles } => {
+            let cfg = match ankled::load_config(config.as_deref(), instance.as_deref()) {
+                Ok(c) => c,
+                Err(e) => return bad_config(e),
+            };
+            let ctl = match Controller::new(&cfg) {
+                Ok(c) => c,
+                Err(e) => return bad_config(e),
+            };
+            match run(cfg, ctl, RunOptions { max_cycles, recorder: None }) {
+                Ok(r) => {
+                    eprintln!(
+                        "ankled: stopped after {} cycles; lateness {}; compute {}; overruns {}",
+                        r.cycles, r.lateness, r.compute, r.overruns
+                    );
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("ankled: {e:#}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Cmd::Walk { config, strides, motor, sim_arg } => {
+            let mut cfg = match ankled::load_config(config.as_deref(), None) {
+                Ok(c) => c,
+                Err(e) => return bad_config(e),
+            };
+            let mut config_path = config;
+            if let Some(m) = motor {
+                if !MOTOR_CHOICES.contains(&m.as_str()) {
+                    return bad_config(format!("--motor {m:?}: expected one of {MOTOR_CHOICES:?}"));
+                }
+                // Both processes must see the same motor: write a derived config file.
+                let text = match &config_path {
+                    Some(p) => std::fs::read_to_string(p).unwrap_or_default(),
+                    None => String::new(),
+                };
+                let derived = format!("{}\n", override_motor(&text, &m));
+                let path = std::env::temp_dir().join(format!("ankled-walk-{}.toml", std::process::id()));
+                if let Err(e) = std::fs::write(&path, derived) {
+                    eprintln!("ankled: cannot write {}: {e}", path.display());
+                    return ExitCode::FAILURE;
+                }
+                cfg.motor.choice = m;
+                config_path = Some(path);
+            }
+            cfg.instance.name = format!("walk{}", std::process::id());
+            let (ankled_bin, sim_bin) = match WalkOptions::sibling_binaries() {
+                Ok(b) => b,
+                Err(e) => {
+                    eprintln!("ankled: cannot locate the binaries: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            let timeout = Duration::from_secs_f64(30.0 + 3.0 * strides as f64 * cfg.sim.stride_s);
+            let opts = WalkOptions {
+                ankled: ankled_bin,
+                sim: sim_bin,
+                config_path,
+                config: cfg.clone(),
+                strides,
+                sim_args: sim_arg,
+                timeout,
+            };
+            match run_and_record(&opts) {
+                Ok(rec) => {
+                    println!("{}", score(&rec, &cfg));
+                    if rec.daemon_exit == Some(0) { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+                }
+                Err(e) => {
+                    eprintln!("ankled walk: {e:#}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Cmd::CheckConfig { file } => match Config::from_file(&file).map_err(|e| e.to_string()).and_then(|c| {
+            Controller::new(&c).map(|_| ()).map_err(|e| e.to_string())
+        }) {
+            Ok(()) => {
+                println!("{}: ok", file.display());
+                ExitCode::SUCCESS
+            }
+            Err(e) => bad_config(e),
+        },
+        Cmd::PrintDefaultConfig => {
+            print!("{DEFAULT_TOML}");
+            ExitCode::SUCCESS
         }
     }
+}
+
+/// `text` with `[motor] choice` set to `m` (appending a `[motor]` table when absent).
+fn override_motor(text: &str, m: &str) -> String {
+    let mut table: toml::Table = text.parse().unwrap_or_default();
+    let motor = table.entry("motor").or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    if let toml::Value::Table(t) = motor {
+        t.insert("choice".into(), toml::Value::String(m.into()));
+    }
+    toml::to_string(&table).unwrap_or_default()
 }

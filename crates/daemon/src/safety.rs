@@ -96,6 +96,11 @@ impl Supervisor {
         }
     }
 
+    /// The sensor ranges in use.
+    pub fn limits(&self) -> &SensorLimits {
+        &self.limits
+    }
+
     /// Whether any frame has been seen.
     pub fn started(&self) -> bool {
         self.last_seq != 0
@@ -165,6 +170,35 @@ impl Supervisor {
 
 fn out(v: f64, (lo, hi): (f64, f64)) -> bool {
     !(v >= lo && v <= hi)
+}
+
+/// The first field of `s` that is non-finite or out of range, for logs ("which value").
+pub fn first_bad_field(s: &SensorFrame, l: &SensorLimits) -> Option<&'static str> {
+    let alpha = s.moment_arm_angle_rad - s.ankle_angle_rad;
+    let checks: [(&'static str, f64, (f64, f64)); 9] = [
+        ("ankle_angle_rad", s.ankle_angle_rad, l.ankle_rad),
+        ("knee_angle_rad", s.knee_angle_rad, l.knee_rad),
+        ("moment_arm_angle_rad - ankle_angle_rad", alpha, l.alpha_rad),
+        ("spring_force_n", s.spring_force_n, (-0.1 * l.spring_force_max_n, l.spring_force_max_n)),
+        ("pretension_m", s.pretension_m, (-0.001, l.pretension_max_m)),
+        ("motor_velocity_rad_s", s.motor_velocity_rad_s, (-l.motor_velocity_max_rad_s, l.motor_velocity_max_rad_s)),
+        ("motor_current_a", s.motor_current_a, (-l.motor_current_max_a, l.motor_current_max_a)),
+        ("motor_temp_c", s.motor_temp_c, (-50.0, l.temperature_max_c)),
+        ("driver_temp_c", s.driver_temp_c, (-50.0, l.temperature_max_c)),
+    ];
+    for (name, v, r) in checks {
+        if out(v, r) {
+            return Some(name);
+        }
+    }
+    let m = l.insole_channel_max_n;
+    if s.insole_prosthesis_n.iter().any(|v| !(v.abs() as f64 <= m)) {
+        return Some("insole_prosthesis_n");
+    }
+    if s.insole_sound_n.iter().any(|v| !(v.abs() as f64 <= m)) {
+        return Some("insole_sound_n");
+    }
+    None
 }
 
 /// The non-finite and out-of-range bits of one frame.

@@ -458,6 +458,9 @@ pub struct SimOptions {
     pub inject: Vec<(Injection, f64)>,
 }
 
+/// Physics steps run at most to catch up after a stall (a longer stall loses time).
+pub const MAX_CATCH_UP: u64 = 50;
+
 /// Runs the simulator process loop until `strides` are walked or a termination signal arrives.
 pub fn run_process(cfg: &Config, opts: &SimOptions) -> anyhow::Result<u64> {
     use crate::{rt, transport};
@@ -484,8 +487,13 @@ pub fn run_process(cfg: &Config, opts: &SimOptions) -> anyhow::Result<u64> {
     loop {
         rt::sleep_until_ns(deadline);
         let now = rt::now_ns();
-        if now > deadline + period {
-            deadline += (now - deadline) / period * period; // skip missed cycles
+        // Simulated time follows the wall clock: after a stall, the physics catches up by
+        // stepping once per missed period (bounded; a longer stall is skipped), publishing once.
+        let missed = (now.saturating_sub(deadline) / period).min(MAX_CATCH_UP);
+        if now > deadline + (MAX_CATCH_UP + 1) * period {
+            deadline = now - (now - deadline) % period;
+        } else {
+            deadline += missed * period;
         }
         if transport::newest(&cmd_sub, &mut cmd) > 0 && cmd.seq != last_cmd_seq {
             last_cmd_seq = cmd.seq;
@@ -495,6 +503,9 @@ pub fn run_process(cfg: &Config, opts: &SimOptions) -> anyhow::Result<u64> {
                 latency = now.saturating_sub(ts);
             }
             sim.command(&cmd);
+        }
+        for _ in 0..missed {
+            sim.step(now);
         }
         let SimOutput { mut sensor, mut truth } = sim.step(now);
         sample_times[(sensor.seq % 4096) as usize] = now;
