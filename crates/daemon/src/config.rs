@@ -247,6 +247,9 @@ pub struct Safety {
 pub struct Sim {
     /// Simulator rate, Hz.
     pub rate_hz: f64,
+    /// SCHED_FIFO priority of the simulator (as a hardware driver's), below the daemon's;
+    /// 0 = SCHED_OTHER. Refusal is a warning.
+    pub sched_fifo_priority: i32,
     /// The walker's gait: `"winter2009"`, `"winter1991"` or a CSV path; must have GRF and CoP.
     pub gait: String,
     /// True stride time of the simulated walker, s.
@@ -406,10 +409,34 @@ impl Config {
         let e = &self.energy_transfer;
         if e.enabled {
             pos("energy_transfer.stiffness_n_per_m", e.stiffness_n_per_m)?;
-            range("energy_transfer.knee_lever_mm", e.knee_lever_mm, 1.0, 300.0, "must be in [1, 300] mm")?;
-            range("energy_transfer.heel_lever_mm", e.heel_lever_mm, 1.0, 300.0, "must be in [1, 300] mm")?;
-            range("energy_transfer.release_knee_deg", e.release_knee_deg, 1.0, 179.0, "must be in [1, 179] deg")?;
-            range("energy_transfer.heel_lever_angle_deg", e.heel_lever_angle_deg, 1.0, 179.0, "must be in [1, 179] deg")?;
+            range(
+                "energy_transfer.knee_lever_mm",
+                e.knee_lever_mm,
+                1.0,
+                300.0,
+                "must be in [1, 300] mm",
+            )?;
+            range(
+                "energy_transfer.heel_lever_mm",
+                e.heel_lever_mm,
+                1.0,
+                300.0,
+                "must be in [1, 300] mm",
+            )?;
+            range(
+                "energy_transfer.release_knee_deg",
+                e.release_knee_deg,
+                1.0,
+                179.0,
+                "must be in [1, 179] deg",
+            )?;
+            range(
+                "energy_transfer.heel_lever_angle_deg",
+                e.heel_lever_angle_deg,
+                1.0,
+                179.0,
+                "must be in [1, 179] deg",
+            )?;
         }
         if !MOTOR_CHOICES.contains(&self.motor.choice.as_str()) {
             return Err(ConfigError::Range {
@@ -434,11 +461,37 @@ impl Config {
             });
         }
         pos("gait.contact_on_n", g.contact_on_n)?;
-        range("gait.contact_off_n", g.contact_off_n, 0.0, g.contact_on_n, "must be in [0, gait.contact_on_n] N")?;
-        range("gait.contact_debounce_ms", g.contact_debounce_ms, 0.0, 500.0, "must be in [0, 500] ms")?;
+        range(
+            "gait.contact_off_n",
+            g.contact_off_n,
+            0.0,
+            g.contact_on_n,
+            "must be in [0, gait.contact_on_n] N",
+        )?;
+        range(
+            "gait.contact_debounce_ms",
+            g.contact_debounce_ms,
+            0.0,
+            500.0,
+            "must be in [0, 500] ms",
+        )?;
         range("gait.cop_threshold_mm", g.cop_threshold_mm, 1.0, 499.0, "must be in (0, 500) mm")?;
-        range("gait.et_release_knee_deg", g.et_release_knee_deg, 1.0, 170.0, "must be in (0, 170) deg")?;
-        for (i, key) in ["gait.max_state_s[SW]", "gait.max_state_s[ES]", "gait.max_state_s[MS]", "gait.max_state_s[LS]"].into_iter().enumerate() {
+        range(
+            "gait.et_release_knee_deg",
+            g.et_release_knee_deg,
+            1.0,
+            170.0,
+            "must be in (0, 170) deg",
+        )?;
+        for (i, key) in [
+            "gait.max_state_s[SW]",
+            "gait.max_state_s[ES]",
+            "gait.max_state_s[MS]",
+            "gait.max_state_s[LS]",
+        ]
+        .into_iter()
+        .enumerate()
+        {
             range(key, g.max_state_s[i], 0.05, 60.0, "must be in [0.05, 60] s")?;
         }
         range("gait.dropout_grace_ms", g.dropout_grace_ms, 0.0, 1000.0, "must be in [0, 1000] ms")?;
@@ -519,6 +572,13 @@ impl Config {
         range("safety.fade_out_ms", s.fade_out_ms, 0.0, 10_000.0, "must be in [0, 10000] ms")?;
         let sim = &self.sim;
         range("sim.rate_hz", sim.rate_hz, 10.0, 10_000.0, "must be in [10, 10000] Hz")?;
+        range(
+            "sim.sched_fifo_priority",
+            sim.sched_fifo_priority as f64,
+            0.0,
+            99.0,
+            "must be in [0, 99]",
+        )?;
         range("sim.stride_s", sim.stride_s, 0.5, 3.0, "must be in [0.5, 3] s")?;
         range("sim.stride_jitter", sim.stride_jitter, 0.0, 0.3, "must be in [0, 0.3]")?;
         range("sim.stand_s", sim.stand_s, 0.0, 60.0, "must be in [0, 60] s")?;

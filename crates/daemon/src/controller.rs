@@ -46,7 +46,8 @@ use ankle_core::maccepa::{Maccepa, MaccepaAt, MaccepaParams};
 use ankle_msgs::{CommandFrame, SensorFrame, StatusFrame, fault, gait_state, lock, mode};
 use knee_core::springs::EtCable;
 use knee_core::{
-    Channels, ContactSettings, FootInput, GaitConfig, GaitInputs, GaitState, GaitStateMachine, Side, Tunables,
+    Channels, ContactSettings, FootInput, GaitConfig, GaitInputs, GaitState, GaitStateMachine,
+    Side, Tunables,
 };
 
 /// Why a controller could not be built from a configuration.
@@ -69,7 +70,8 @@ pub fn load_gait(name: &str) -> Result<GaitCycle, BuildError> {
     match name {
         "winter1991" => Ok(GaitCycle::winter1991()),
         "winter2009" => Ok(GaitCycle::winter2009()),
-        path => GaitCycle::from_csv(path).map_err(|e| BuildError::Gait { path: path.into(), message: e.to_string() }),
+        path => GaitCycle::from_csv(path)
+            .map_err(|e| BuildError::Gait { path: path.into(), message: e.to_string() }),
     }
 }
 
@@ -241,7 +243,8 @@ impl PositionPid {
     pub fn update(&mut self, sp: f64, pv: f64, dt: f64, saturated: bool) -> f64 {
         let e = sp - pv;
         if !saturated {
-            self.integral = (self.integral + self.ki * e * dt).clamp(-self.integral_limit, self.integral_limit);
+            self.integral =
+                (self.integral + self.ki * e * dt).clamp(-self.integral_limit, self.integral_limit);
         }
         let de = self.prev_error.map_or(0.0, |p| (e - p) / dt);
         self.prev_error = Some(e);
@@ -309,11 +312,14 @@ impl Controller {
         cfg.validate()?;
         let reference = load_gait(&cfg.reference.gait)?
             .scaled_to(cfg.user.mass_kg, cfg.user.stride_s)
-            .map_err(|e| BuildError::Gait { path: cfg.reference.gait.clone(), message: e.to_string() })?;
+            .map_err(|e| BuildError::Gait {
+                path: cfg.reference.gait.clone(),
+                message: e.to_string(),
+            })?;
         let actuator = maccepa_from(cfg)?;
         let et = et_cable_from(cfg)?;
-        let gait =
-            GaitStateMachine::new(gait_config_from(cfg)).map_err(|e| BuildError::GaitMachine(e.to_string()))?;
+        let gait = GaitStateMachine::new(gait_config_from(cfg))
+            .map_err(|e| BuildError::GaitMachine(e.to_string()))?;
         let mut parallel = [0.0; 8];
         let mut parallel_n = 0;
         if cfg.parallel_spring.enabled {
@@ -345,7 +351,12 @@ impl Controller {
             actuator,
             et,
             gait,
-            phase: PhaseEstimator::new(u.stride_s, u.stride_min_s, u.stride_max_s, u.stride_adapt_gain),
+            phase: PhaseEstimator::new(
+                u.stride_s,
+                u.stride_min_s,
+                u.stride_max_s,
+                u.stride_adapt_gain,
+            ),
             pid: PositionPid::new(cfg),
             safety: Supervisor::new(cfg),
             seq: 0,
@@ -384,7 +395,9 @@ impl Controller {
         match self.fade_start_ns {
             None => 1.0,
             Some(_) if self.p.fade_ns == 0 => 0.0,
-            Some(t0) => (1.0 - t_ns.saturating_sub(t0) as f64 / self.p.fade_ns as f64).clamp(0.0, 1.0),
+            Some(t0) => {
+                (1.0 - t_ns.saturating_sub(t0) as f64 / self.p.fade_ns as f64).clamp(0.0, 1.0)
+            }
         }
     }
 
@@ -407,12 +420,14 @@ impl Controller {
             for (d, v) in self.channels_s.iter_mut().zip(s.insole_sound_n.iter()) {
                 *d = *v as f64;
             }
-            let (p, so) = (FootInput::Channels(self.channels_p), FootInput::Channels(self.channels_s));
+            let (p, so) =
+                (FootInput::Channels(self.channels_p), FootInput::Channels(self.channels_s));
             let (left, right) = match self.gait.prosthesis_side() {
                 Side::Right => (so, p),
                 Side::Left => (p, so),
             };
-            let out = self.gait.step(t_s, &GaitInputs { left, right, knee_angle_rad: s.knee_angle_rad });
+            let out =
+                self.gait.step(t_s, &GaitInputs { left, right, knee_angle_rad: s.knee_angle_rad });
             // A heel strike counts only where the machine took it as one (SW → ES or MS); a
             // contact edge in its fallback (e.g. standing up) is not a stride boundary.
             let hs = out.events.contains(knee_core::Events::HEEL_STRIKE)

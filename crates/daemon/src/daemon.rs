@@ -20,8 +20,8 @@
 use crate::config::Config;
 use crate::controller::Controller;
 use crate::histogram::Histogram;
-use crate::rt::{self, RtOutcome, RtRequest};
 use crate::hook::{CycleRecord, CycleSink};
+use crate::rt::{self, RtOutcome, RtRequest};
 use crate::{notify, transport};
 use ankle_msgs::{CommandFrame, SensorFrame, StatusFrame, fault, mode, services};
 use std::sync::Arc;
@@ -132,7 +132,8 @@ pub fn run(cfg: Config, controller: Controller, opts: RunOptions) -> anyhow::Res
             last_status = now;
         }
     }
-    let (cycles, dropped) = handle.join().map_err(|_| anyhow::anyhow!("the control thread panicked"))?;
+    let (cycles, dropped) =
+        handle.join().map_err(|_| anyhow::anyhow!("the control thread panicked"))?;
     let report = RunReport {
         cycles,
         overruns: shared.overruns.load(Relaxed),
@@ -199,7 +200,11 @@ fn control_thread(
     };
     let mut outcome = RtOutcome::default();
     rt::make_current_thread_realtime(
-        &RtRequest { fifo_priority: cfg.loop_.sched_fifo_priority, mlockall: cfg.loop_.mlockall, cpu: cfg.loop_.cpu },
+        &RtRequest {
+            fifo_priority: cfg.loop_.sched_fifo_priority,
+            mlockall: cfg.loop_.mlockall,
+            cpu: cfg.loop_.cpu,
+        },
         &mut outcome,
     );
     let degraded = outcome.degraded_bits;

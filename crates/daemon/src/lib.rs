@@ -9,15 +9,15 @@
 //! * [`config`], [`transport`], [`rt`], [`histogram`], [`hook`], [`notify`]: plumbing.
 
 pub mod config;
-pub mod histogram;
-pub mod notify;
-pub mod rt;
-pub mod hook;
-pub mod transport;
 pub mod controller;
 pub mod daemon;
+pub mod histogram;
+pub mod hook;
+pub mod notify;
+pub mod rt;
 pub mod safety;
 pub mod sim;
+pub mod transport;
 pub mod walk;
 
 /// Loads the configuration from `path` (or the embedded default) and applies an instance override.

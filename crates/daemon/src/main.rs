@@ -66,7 +66,12 @@ fn bad_config(e: impl std::fmt::Display) -> ExitCode {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command.unwrap_or(Cmd::Walk { config: None, strides: 10, motor: None, sim_arg: vec![] }) {
+    match cli.command.unwrap_or(Cmd::Walk {
+        config: None,
+        strides: 10,
+        motor: None,
+        sim_arg: vec![],
+    }) {
         Cmd::Run { config, instance, max_cycles } => {
             let cfg = match ankled::load_config(config.as_deref(), instance.as_deref()) {
                 Ok(c) => c,
@@ -106,7 +111,8 @@ fn main() -> ExitCode {
                     None => String::new(),
                 };
                 let derived = format!("{}\n", override_motor(&text, &m));
-                let path = std::env::temp_dir().join(format!("ankled-walk-{}.toml", std::process::id()));
+                let path =
+                    std::env::temp_dir().join(format!("ankled-walk-{}.toml", std::process::id()));
                 if let Err(e) = std::fs::write(&path, derived) {
                     eprintln!("ankled: cannot write {}: {e}", path.display());
                     return ExitCode::FAILURE;
@@ -143,9 +149,10 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Cmd::CheckConfig { file } => match Config::from_file(&file).map_err(|e| e.to_string()).and_then(|c| {
-            Controller::new(&c).map(|_| ()).map_err(|e| e.to_string())
-        }) {
+        Cmd::CheckConfig { file } => match Config::from_file(&file)
+            .map_err(|e| e.to_string())
+            .and_then(|c| Controller::new(&c).map(|_| ()).map_err(|e| e.to_string()))
+        {
             Ok(()) => {
                 println!("{}: ok", file.display());
                 ExitCode::SUCCESS

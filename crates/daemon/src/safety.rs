@@ -70,7 +70,10 @@ impl Supervisor {
             limits: SensorLimits {
                 ankle_rad: (r(s.ankle_angle_min_deg), r(s.ankle_angle_max_deg)),
                 knee_rad: (r(s.knee_angle_min_deg), r(s.knee_angle_max_deg)),
-                alpha_rad: (r(cfg.limits.alpha_min_deg) - widen, r(cfg.limits.alpha_max_deg) + widen),
+                alpha_rad: (
+                    r(cfg.limits.alpha_min_deg) - widen,
+                    r(cfg.limits.alpha_max_deg) + widen,
+                ),
                 spring_force_max_n: s.spring_force_max_n,
                 pretension_max_m: 0.05,
                 motor_velocity_max_rad_s: s.motor_velocity_max_rad_s,
@@ -181,7 +184,11 @@ pub fn first_bad_field(s: &SensorFrame, l: &SensorLimits) -> Option<&'static str
         ("moment_arm_angle_rad - ankle_angle_rad", alpha, l.alpha_rad),
         ("spring_force_n", s.spring_force_n, (-0.1 * l.spring_force_max_n, l.spring_force_max_n)),
         ("pretension_m", s.pretension_m, (-0.001, l.pretension_max_m)),
-        ("motor_velocity_rad_s", s.motor_velocity_rad_s, (-l.motor_velocity_max_rad_s, l.motor_velocity_max_rad_s)),
+        (
+            "motor_velocity_rad_s",
+            s.motor_velocity_rad_s,
+            (-l.motor_velocity_max_rad_s, l.motor_velocity_max_rad_s),
+        ),
         ("motor_current_a", s.motor_current_a, (-l.motor_current_max_a, l.motor_current_max_a)),
         ("motor_temp_c", s.motor_temp_c, (-50.0, l.temperature_max_c)),
         ("driver_temp_c", s.driver_temp_c, (-50.0, l.temperature_max_c)),
@@ -218,7 +225,8 @@ pub fn value_faults(s: &SensorFrame, l: &SensorLimits) -> u32 {
     let mut insole_ok = true;
     for v in s.insole_prosthesis_n.iter().chain(s.insole_sound_n.iter()) {
         finite &= v.is_finite();
-        insole_ok &= (*v as f64) >= -l.insole_channel_max_n && (*v as f64) <= l.insole_channel_max_n;
+        insole_ok &=
+            (*v as f64) >= -l.insole_channel_max_n && (*v as f64) <= l.insole_channel_max_n;
     }
     if !finite {
         return fault::NON_FINITE;
@@ -242,7 +250,13 @@ mod tests {
     use super::*;
 
     fn frame(seq: u64, t: u64) -> SensorFrame {
-        SensorFrame { seq, t_sample_ns: t, motor_temp_c: 30.0, driver_temp_c: 30.0, ..Default::default() }
+        SensorFrame {
+            seq,
+            t_sample_ns: t,
+            motor_temp_c: 30.0,
+            driver_temp_c: 30.0,
+            ..Default::default()
+        }
     }
 
     fn sup() -> Supervisor {
@@ -300,7 +314,10 @@ mod tests {
         assert_eq!(s.latch(10_000_000_000, 0), fault::STALE_SENSOR, "never clears");
         assert_eq!(s.latch(0, fault::LIMITED), fault::STALE_SENSOR, "LIMITED is not latched");
 
-        let cfg = Config::from_toml_str("[safety]\nclear = \"auto\"\nclear_after_healthy_ms = 100.0\nmax_auto_clears = 1\n").unwrap();
+        let cfg = Config::from_toml_str(
+            "[safety]\nclear = \"auto\"\nclear_after_healthy_ms = 100.0\nmax_auto_clears = 1\n",
+        )
+        .unwrap();
         let mut s = Supervisor::new(&cfg);
         s.latch(0, fault::NON_FINITE);
         assert_eq!(s.latch(99_000_000, 0), fault::NON_FINITE);

@@ -110,7 +110,8 @@ impl MotorPlant {
             let n = self.gear_ratio;
             // The lever's load opposes φ in its own sense: T > 0 pulls the lever back.
             let motoring = load_nm * self.omega > 0.0;
-            let load_m = if motoring { load_nm / (n * s.efficiency) } else { load_nm * s.efficiency / n };
+            let load_m =
+                if motoring { load_nm / (n * s.efficiency) } else { load_nm * s.efficiency / n };
             // Velocity loop: torque for first-order tracking plus load compensation (PI action).
             let want = s.inertia_kg_m2 * self.bandwidth_rad_s * (omega_cmd - self.omega) + load_m;
             let ke = s.torque_constant_nm_per_a;
@@ -350,7 +351,8 @@ impl Simulator {
                 if self.phase >= 1.0 {
                     self.phase -= 1.0;
                     self.strides += 1;
-                    self.stride_s = self.base_stride_s * (1.0 + self.jitter * (2.0 * self.rng.uniform() - 1.0));
+                    self.stride_s =
+                        self.base_stride_s * (1.0 + self.jitter * (2.0 * self.rng.uniform() - 1.0));
                 }
             } else {
                 self.walking = true;
@@ -358,7 +360,8 @@ impl Simulator {
             }
         }
         let g = self.gait.sample(self.phase);
-        let (theta, knee) = if standing { (0.0, 0.0) } else { (g.ankle_angle_rad, g.knee_angle_rad) };
+        let (theta, knee) =
+            if standing { (0.0, 0.0) } else { (g.ankle_angle_rad, g.knee_angle_rad) };
 
         // Locks (knee-core), with the command of the last frame.
         let (lk, _) = self.locks.step(
@@ -369,14 +372,20 @@ impl Simulator {
             theta,
         );
         let tau_et = match (self.et, lk.et) {
-            (Some(c), EtState::Locked { knee_rad, ankle_rad }) => c.state(knee, theta, knee_rad, ankle_rad).ankle_torque_nm,
+            (Some(c), EtState::Locked { knee_rad, ankle_rad }) => {
+                c.state(knee, theta, knee_rad, ankle_rad).ankle_torque_nm
+            }
             _ => 0.0,
         };
 
         // Motor against the MACCEPA load.
         let alpha = self.motor.phi - theta;
         let load = self.actuator.torque(alpha);
-        let omega_cmd = if self.cmd.motor_velocity_rad_s.is_finite() { self.cmd.motor_velocity_rad_s } else { 0.0 };
+        let omega_cmd = if self.cmd.motor_velocity_rad_s.is_finite() {
+            self.cmd.motor_velocity_rad_s
+        } else {
+            0.0
+        };
         self.motor.step(dt, omega_cmd, load);
         let alpha = self.motor.phi - theta;
         let p = self.actuator.pretension_m();
@@ -396,8 +405,16 @@ impl Simulator {
             motor_current_a: self.motor.current_a,
             motor_temp_c: 35.0,
             driver_temp_c: 32.0,
-            wa_lock_state: if matches!(lk.wa, WaState::Locked { .. }) { lock::LOCKED } else { lock::UNLOCKED },
-            et_lock_state: if matches!(lk.et, EtState::Locked { .. }) { lock::LOCKED } else { lock::UNLOCKED },
+            wa_lock_state: if matches!(lk.wa, WaState::Locked { .. }) {
+                lock::LOCKED
+            } else {
+                lock::UNLOCKED
+            },
+            et_lock_state: if matches!(lk.et, EtState::Locked { .. }) {
+                lock::LOCKED
+            } else {
+                lock::UNLOCKED
+            },
             ..SensorFrame::default()
         };
         s.moment_arm_angle_rad = self.quantise(self.motor.phi);
@@ -473,7 +490,13 @@ pub fn run_process(cfg: &Config, opts: &SimOptions) -> anyhow::Result<u64> {
     let truth_pub = transport::publisher::<TruthFrame>(&node, inst, services::TRUTH)?;
     let cmd_sub = transport::subscriber::<CommandFrame>(&node, inst, services::COMMAND)?;
     let mut out = RtOutcome::default();
-    rt::make_current_thread_realtime(&rt::RtRequest { fifo_priority: 0, mlockall: false, cpu: -1 }, &mut out);
+    rt::make_current_thread_realtime(
+        &rt::RtRequest { fifo_priority: cfg.sim.sched_fifo_priority, mlockall: false, cpu: -1 },
+        &mut out,
+    );
+    for w in &out.warnings {
+        eprintln!("ankle-sim: warning: {w}");
+    }
 
     let period = (1e9 / cfg.sim.rate_hz) as u64;
     let mut sample_times = vec![0u64; 4096];
@@ -523,8 +546,12 @@ pub fn run_process(cfg: &Config, opts: &SimOptions) -> anyhow::Result<u64> {
                 }
                 Injection::Nan => sensor.knee_angle_rad = f64::NAN,
                 Injection::OutOfRange => sensor.knee_angle_rad = 170f64.to_radians(),
-                Injection::TimeBackwards => sensor.t_sample_ns = sensor.t_sample_ns.saturating_sub(1_000_000_000),
-                Injection::DriverFault => sensor.driver_fault_bits |= ankle_msgs::driver_fault::OVERCURRENT,
+                Injection::TimeBackwards => {
+                    sensor.t_sample_ns = sensor.t_sample_ns.saturating_sub(1_000_000_000)
+                }
+                Injection::DriverFault => {
+                    sensor.driver_fault_bits |= ankle_msgs::driver_fault::OVERCURRENT
+                }
                 Injection::Silence => silent = true,
             }
         }

@@ -113,7 +113,12 @@ pub struct WalkSummary {
 }
 
 fn spawn(bin: &PathBuf, args: &[String]) -> std::io::Result<Child> {
-    Command::new(bin).args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).spawn()
+    Command::new(bin)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
 }
 
 /// Sends `sig` to a child.
@@ -178,7 +183,11 @@ pub fn run_and_record(opts: &WalkOptions) -> anyhow::Result<Recording> {
             signal(&daemon, libc::SIGKILL);
             let _ = sim.wait();
             let _ = daemon.wait();
-            anyhow::bail!("walk timed out after {:?} ({} truth frames)", opts.timeout, rec.truth.len());
+            anyhow::bail!(
+                "walk timed out after {:?} ({} truth frames)",
+                opts.timeout,
+                rec.truth.len()
+            );
         }
     }
     transport::drain(&status_sub, |f| rec.status.push(*f));
@@ -196,7 +205,12 @@ fn tracking(errors: &[f64], peak_ref: f64) -> Tracking {
     }
     let rms = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt();
     let peak = errors.iter().fold(0.0f64, |m, e| m.max(e.abs()));
-    Tracking { rms_nm: rms, peak_nm: peak, rms_pct: 100.0 * rms / peak_ref, peak_pct: 100.0 * peak / peak_ref }
+    Tracking {
+        rms_nm: rms,
+        peak_nm: peak,
+        rms_pct: 100.0 * rms / peak_ref,
+        peak_pct: 100.0 * peak / peak_ref,
+    }
 }
 
 /// Scores a recording (module docs).
@@ -215,19 +229,29 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     s.strides_walked = truth.last().map_or(0, |t| t.strides);
 
     // True and detected heel strikes.
-    let true_hs: Vec<(u64, u64)> =
-        truth.windows(2).filter(|w| w[1].strides > w[0].strides).map(|w| (w[1].t_ns, w[1].strides)).collect();
-    let det_hs: Vec<u64> =
-        rec.status.windows(2).filter(|w| w[1].heel_strikes > w[0].heel_strikes).map(|w| w[1].t_ns).collect();
+    let true_hs: Vec<(u64, u64)> = truth
+        .windows(2)
+        .filter(|w| w[1].strides > w[0].strides)
+        .map(|w| (w[1].t_ns, w[1].strides))
+        .collect();
+    let det_hs: Vec<u64> = rec
+        .status
+        .windows(2)
+        .filter(|w| w[1].heel_strikes > w[0].heel_strikes)
+        .map(|w| w[1].t_ns)
+        .collect();
     let Some(&first_det) = det_hs.first() else { return s };
-    let Some(&(t_start, stride_start)) = true_hs.iter().find(|(t, _)| *t + 150_000_000 >= first_det) else {
+    let Some(&(t_start, stride_start)) =
+        true_hs.iter().find(|(t, _)| *t + 150_000_000 >= first_det)
+    else {
         return s;
     };
     let t_end = true_hs.last().map_or(t_start, |h| h.0);
     s.strides_scored = s.strides_walked.saturating_sub(stride_start);
     let in_win = |t: u64| t >= t_start && t < t_end;
 
-    let win_true: Vec<u64> = true_hs.iter().map(|h| h.0).filter(|&t| t >= t_start && t <= t_end).collect();
+    let win_true: Vec<u64> =
+        true_hs.iter().map(|h| h.0).filter(|&t| t >= t_start && t <= t_end).collect();
     let mut errs = Vec::new();
     let mut used = vec![false; det_hs.len()];
     for &t in &win_true {
@@ -289,7 +313,8 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     let energy: f64 = win.iter().map(|t| t.motor_electrical_power_w.max(0.0) * dt).sum();
     let strides_in_win = (win_true.len().saturating_sub(1)).max(1) as f64;
     s.motor_energy_j_per_stride = energy / strides_in_win;
-    s.motor_peak_mech_power_w = win.iter().fold(0.0f64, |m, t| m.max(t.motor_mechanical_power_w.abs()));
+    s.motor_peak_mech_power_w =
+        win.iter().fold(0.0f64, |m, t| m.max(t.motor_mechanical_power_w.abs()));
     s.motor_peak_elec_power_w = win.iter().fold(0.0f64, |m, t| m.max(t.motor_electrical_power_w));
     let strides: Vec<f64> = win_true.windows(2).map(|w| (w[1] - w[0]) as f64 * 1e-9).collect();
     if !strides.is_empty() {
@@ -302,7 +327,9 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
         let (a, b) = (w[0], w[1]);
         if b.strides > a.strides {
             // time to WA locked after this heel strike
-            if let Some(l) = win.iter().find(|t| t.t_ns >= b.t_ns && t.wa_lock_state == lock::LOCKED) {
+            if let Some(l) =
+                win.iter().find(|t| t.t_ns >= b.t_ns && t.wa_lock_state == lock::LOCKED)
+            {
                 wa_delays.push((l.t_ns - b.t_ns) as f64 * 1e-6);
             }
         }
@@ -313,7 +340,8 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
             et_off.push(100.0 * b.phase);
         }
     }
-    let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
+    let mean =
+        |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
     s.wa_lock_delay_ms_mean = mean(&wa_delays);
     s.et_lock_pct_mean = mean(&et_on);
     s.et_unlock_pct_mean = mean(&et_off);
@@ -348,7 +376,10 @@ impl fmt::Display for WalkSummary {
         writeln!(
             f,
             "strides: {} walked, {} scored (true stride {:.3} s, daemon's estimate {:.3} s)",
-            self.strides_walked, self.strides_scored, self.stride_true_mean_s, self.stride_estimate_s
+            self.strides_walked,
+            self.strides_scored,
+            self.stride_true_mean_s,
+            self.stride_estimate_s
         )?;
         writeln!(
             f,
@@ -359,7 +390,11 @@ impl fmt::Display for WalkSummary {
             self.heel_strike_error_ms_mean,
             self.heel_strike_error_ms_max
         )?;
-        writeln!(f, "gait states (SW/ES/MS/LS) agreeing with ground truth: {:.1} % of cycles", 100.0 * self.state_agreement)?;
+        writeln!(
+            f,
+            "gait states (SW/ES/MS/LS) agreeing with ground truth: {:.1} % of cycles",
+            100.0 * self.state_agreement
+        )?;
         writeln!(
             f,
             "locks: WA locked {:.0} ms after heel strike; ET locked at {:.1} %, released at {:.1} % of the stride",
@@ -368,7 +403,11 @@ impl fmt::Display for WalkSummary {
         writeln!(
             f,
             "actuator torque tracking: RMS {:.2} N·m ({:.1} %), peak {:.2} N·m ({:.1} %) of peak torque {:.1} N·m",
-            self.actuator.rms_nm, self.actuator.rms_pct, self.actuator.peak_nm, self.actuator.peak_pct, self.peak_reference_nm
+            self.actuator.rms_nm,
+            self.actuator.rms_pct,
+            self.actuator.peak_nm,
+            self.actuator.peak_pct,
+            self.peak_reference_nm
         )?;
         writeln!(
             f,
@@ -378,7 +417,9 @@ impl fmt::Display for WalkSummary {
         writeln!(
             f,
             "motor: {:.1} J per stride drawn, peak mechanical power {:.1} W, peak electrical power {:.1} W",
-            self.motor_energy_j_per_stride, self.motor_peak_mech_power_w, self.motor_peak_elec_power_w
+            self.motor_energy_j_per_stride,
+            self.motor_peak_mech_power_w,
+            self.motor_peak_elec_power_w
         )?;
         writeln!(
             f,

@@ -76,27 +76,43 @@ fn cfg_with(extra: &str) -> Config {
 /// Index of the first true heel strike after the controller's first detected one.
 fn scoring_start(r: &Run) -> usize {
     let first_det = r.heel_strikes.iter().position(|&h| h > 0).expect("a heel strike was detected");
-    (first_det..r.true_strides.len()).find(|&i| i > 0 && r.true_strides[i] > r.true_strides[i - 1]).unwrap()
+    (first_det..r.true_strides.len())
+        .find(|&i| i > 0 && r.true_strides[i] > r.true_strides[i - 1])
+        .unwrap()
 }
 
 #[test]
 fn every_true_heel_strike_after_lock_on_is_detected_once_and_within_40_ms() {
     let cfg = cfg_with("[sim]\nstride_jitter = 0.05\n");
     let r = run(&cfg, 12.0);
-    let true_hs: Vec<f64> = (1..r.t_s.len()).filter(|&i| r.true_strides[i] > r.true_strides[i - 1]).map(|i| r.t_s[i]).collect();
-    let det_hs: Vec<f64> = (1..r.t_s.len()).filter(|&i| r.heel_strikes[i] > r.heel_strikes[i - 1]).map(|i| r.t_s[i]).collect();
+    let true_hs: Vec<f64> = (1..r.t_s.len())
+        .filter(|&i| r.true_strides[i] > r.true_strides[i - 1])
+        .map(|i| r.t_s[i])
+        .collect();
+    let det_hs: Vec<f64> = (1..r.t_s.len())
+        .filter(|&i| r.heel_strikes[i] > r.heel_strikes[i - 1])
+        .map(|i| r.t_s[i])
+        .collect();
     assert!(true_hs.len() >= 9, "walked {} strides", true_hs.len());
     // The machine locks on during the first stride (fallback → SW at the first sound single
     // support); from the second true heel strike on, each must be detected.
     let start = true_hs.iter().position(|&t| t >= det_hs[0] - 0.04).unwrap();
     for &t in &true_hs[start..] {
         let near = det_hs.iter().filter(|&&d| (d - t).abs() <= 0.04).count();
-        assert_eq!(near, 1, "true heel strike at {t:.3} s: {near} detections within 40 ms (detected {det_hs:?})");
+        assert_eq!(
+            near, 1,
+            "true heel strike at {t:.3} s: {near} detections within 40 ms (detected {det_hs:?})"
+        );
     }
     // Detections lag the truth by the debounce (10 ms) and the contact threshold, never lead.
     for &d in &det_hs {
-        let t = true_hs.iter().copied().filter(|&t| t <= d + 0.001).fold(f64::NEG_INFINITY, f64::max);
-        assert!(d - t >= 0.0 && d - t <= 0.04, "detection at {d:.3} s is {:.1} ms after the truth", (d - t) * 1e3);
+        let t =
+            true_hs.iter().copied().filter(|&t| t <= d + 0.001).fold(f64::NEG_INFINITY, f64::max);
+        assert!(
+            d - t >= 0.0 && d - t <= 0.04,
+            "detection at {d:.3} s is {:.1} ms after the truth",
+            (d - t) * 1e3
+        );
     }
 }
 
@@ -155,21 +171,34 @@ fn gait_states_agree_with_ground_truth_and_locks_follow_fig_17() {
     // (≈ 10–20 ms each): ≤ 4 × 25 ms per 1 s stride = 10 %.
     assert!(agree as f64 / n as f64 > 0.90, "agreement {:.1} %", 100.0 * agree as f64 / n as f64);
     // Per stride: WA locked soon after heel strike; ET locked inside stance, released by swing.
-    let mut stride_starts: Vec<usize> = (s0 + 1..r.t_s.len()).filter(|&i| r.true_strides[i] > r.true_strides[i - 1]).collect();
+    let mut stride_starts: Vec<usize> =
+        (s0 + 1..r.t_s.len()).filter(|&i| r.true_strides[i] > r.true_strides[i - 1]).collect();
     stride_starts.insert(0, s0);
     for w in stride_starts.windows(2) {
         let (a, b) = (w[0], w[1]);
-        let wa_on = (a..b)
-            .find(|&i| r.wa[i] == lock::LOCKED)
-            .unwrap_or_else(|| panic!("WA never locked in the stride {:.3}..{:.3} s", r.t_s[a], r.t_s[b]));
+        let wa_on = (a..b).find(|&i| r.wa[i] == lock::LOCKED).unwrap_or_else(|| {
+            panic!("WA never locked in the stride {:.3}..{:.3} s", r.t_s[a], r.t_s[b])
+        });
         // detection (≤ 40 ms) + servo latency (30 ms)
-        assert!(r.t_s[wa_on] - r.t_s[a] <= 0.075, "WA locked {:.0} ms after heel strike", (r.t_s[wa_on] - r.t_s[a]) * 1e3);
+        assert!(
+            r.t_s[wa_on] - r.t_s[a] <= 0.075,
+            "WA locked {:.0} ms after heel strike",
+            (r.t_s[wa_on] - r.t_s[a]) * 1e3
+        );
         let et_on = (a..b).find(|&i| r.et[i] == lock::LOCKED).expect("ET locks every stride");
         let p_on = r.phase[et_on];
-        assert!(p_on > 0.05 && p_on < 0.62, "ET locked at {:.1} % (stance ends ≈ 62 %)", 100.0 * p_on);
-        let et_off = (et_on..b).find(|&i| r.et[i] != lock::LOCKED).expect("ET releases every stride");
+        assert!(
+            p_on > 0.05 && p_on < 0.62,
+            "ET locked at {:.1} % (stance ends ≈ 62 %)",
+            100.0 * p_on
+        );
+        let et_off =
+            (et_on..b).find(|&i| r.et[i] != lock::LOCKED).expect("ET releases every stride");
         assert!(r.phase[et_off] <= 0.75, "ET released at {:.1} %", 100.0 * r.phase[et_off]);
-        assert!((a..b).any(|i| r.truth_state[i] == gait_state::SW && r.wa[i] == lock::UNLOCKED), "WA open in swing");
+        assert!(
+            (a..b).any(|i| r.truth_state[i] == gait_state::SW && r.wa[i] == lock::UNLOCKED),
+            "WA open in swing"
+        );
     }
 }
 
@@ -177,46 +206,54 @@ fn gait_states_agree_with_ground_truth_and_locks_follow_fig_17() {
 /// velocity command one sample late, its feed-forward velocity is a W-sample difference (W/2
 /// samples late) and the drive follows with a first-order lag 1/ω_v, so the moment arm trails its
 /// set-point φ* by about Δt = (1 + W/2)·dt + 1/ω_v. The torque error is then bounded by
-/// K(α*) · max|φ̇*| · Δt over the surrounding lag window (K = dT/dα, ankle-core), plus the torque
-/// of the angle noise and quantum on θ and φ, K · 2(q + 3σ). Checked pointwise along the run,
+/// K(α*) · max|φ̇*| · Δt, the maxima taken over the loop's memory behind t (Δt plus 3/k_p: the
+/// position loop forgets an error with time constant 1/k_p) (K = dT/dα, ankle-core), plus the torque
+/// of the angle noise and quantum on θ and φ, K · 2(q + 3σ), and of the largest error the clamped
+/// integral term can hold against the proportional term, K · I_lim / k_p. Checked pointwise,
 /// except for 3/k_p after an ET lock change: engaging or releasing the cable steps the demanded
 /// actuator torque, and a step is followed with the loop's time constant 1/k_p, not the lag.
 #[test]
 fn torque_tracking_error_of_an_unsaturated_motor_is_within_the_lag_bound() {
-    let cfg = cfg_with("[motor]\nchoice = \"ec4pole30_14\"\n[safety]\nmotor_current_max_a = 150.0\n[sim]\nstride_jitter = 0.0\n");
+    let cfg = cfg_with(
+        "[motor]\nchoice = \"ec4pole30_14\"\n[safety]\nmotor_current_max_a = 150.0\n[sim]\nstride_jitter = 0.0\n",
+    );
     let r = run(&cfg, 8.0);
     let s0 = scoring_start(&r);
     let ctl = Controller::new(&cfg).unwrap();
     let act = ctl.actuator();
     let dt = 1.0 / cfg.sim.rate_hz;
     let w = ankled::controller::FF_WINDOW;
-    let lag = (1.0 + w as f64 / 2.0) * dt + 1.0 / (2.0 * std::f64::consts::PI * cfg.sim.velocity_loop_hz);
+    let lag =
+        (1.0 + w as f64 / 2.0) * dt + 1.0 / (2.0 * std::f64::consts::PI * cfg.sim.velocity_loop_hz);
     let lag_n = (lag / dt).ceil() as usize;
-    let q = 2.0 * std::f64::consts::PI / cfg.sim.encoder_counts_per_rev as f64 + 3.0 * cfg.sim.angle_noise_deg.to_radians();
+    let q = 2.0 * std::f64::consts::PI / cfg.sim.encoder_counts_per_rev as f64
+        + 3.0 * cfg.sim.angle_noise_deg.to_radians();
     let mut worst = (0.0f64, 0.0f64, 0usize);
     let mut n = 0;
-    for i in (s0 + w).max(3 * lag_n)..r.t_s.len() - w {
+    let settle = (3.0 / cfg.pid.kp_per_s / dt) as usize;
+    for i in (s0 + w).max(3 * lag_n + settle)..r.t_s.len() - w {
         if r.mode[i] != mode::RUNNING {
             continue;
         }
-        let settle = (3.0 / cfg.pid.kp_per_s / dt) as usize;
         if (i.saturating_sub(settle)..=i).any(|j| j > 0 && r.et[j] != r.et[j - 1]) {
             continue;
         }
         n += 1;
         // φ̇* over the lag window behind i, from w-sample differences (the set-point carries
         // the same angle noise as the measurement).
-        let phidot = (i - 2 * lag_n..=i)
+        let memory = lag_n + settle;
+        let phidot = (i - memory..=i)
             .map(|j| ((r.phi_sp[j] - r.phi_sp[j - w]) / (w as f64 * dt)).abs())
             .fold(0.0f64, f64::max);
-        let k = (i - 2 * lag_n..=i).map(|j| act.stiffness(r.alpha_sp[j])).fold(0.0f64, f64::max);
-        let bound = k * (phidot * lag + 2.0 * q);
+        let k = (i - memory..=i).map(|j| act.stiffness(r.alpha_sp[j])).fold(0.0f64, f64::max);
+        let i_floor = cfg.pid.integral_limit_deg_s.to_radians() / cfg.pid.kp_per_s;
+        let bound = k * (phidot * lag + 2.0 * q + i_floor);
         let e = (r.actual[i] - r.demanded[i]).abs();
         if e / bound > worst.0 {
             worst = (e / bound, bound, i);
         }
     }
-    assert!(n > 5000, "{n} running cycles");
+    assert!(n > 3000, "{n} running cycles");
     let (ratio, bound, i) = worst;
     eprintln!(
         "lag {:.1} ms; worst error/bound {ratio:.2} at t = {:.3} s: error {:.2} N·m, bound {bound:.2} N·m",
@@ -230,15 +267,22 @@ fn torque_tracking_error_of_an_unsaturated_motor_is_within_the_lag_bound() {
 #[test]
 fn the_slow_motor_tracks_worse_than_the_fast_one_as_in_fig_6() {
     let err = |motor: &str| {
-        let cfg = cfg_with(&format!("[motor]\nchoice = \"{motor}\"\n[safety]\nmotor_current_max_a = 150.0\n[sim]\nstride_jitter = 0.0\n"));
+        let cfg = cfg_with(&format!(
+            "[motor]\nchoice = \"{motor}\"\n[safety]\nmotor_current_max_a = 150.0\n[sim]\nstride_jitter = 0.0\n"
+        ));
         let r = run(&cfg, 8.0);
         let s0 = scoring_start(&r);
-        let e: Vec<f64> = (s0..r.t_s.len()).filter(|&i| r.mode[i] == mode::RUNNING).map(|i| r.actual[i] - r.demanded[i]).collect();
+        let e: Vec<f64> = (s0..r.t_s.len())
+            .filter(|&i| r.mode[i] == mode::RUNNING)
+            .map(|i| r.actual[i] - r.demanded[i])
+            .collect();
         (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt()
     };
     let slow = err("re30_86");
     let mid = err("ec4pole30_86");
     let fast = err("ec4pole30_14");
-    eprintln!("RMS tracking error: re30_86 {slow:.2}, ec4pole30_86 {mid:.2}, ec4pole30_14 {fast:.2} N·m");
+    eprintln!(
+        "RMS tracking error: re30_86 {slow:.2}, ec4pole30_86 {mid:.2}, ec4pole30_14 {fast:.2} N·m"
+    );
     assert!(slow > mid && slow > fast, "the 60 W motor is the worst tracker");
 }

@@ -11,7 +11,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Debug, Parser)]
-#[command(name = "ankle-sim", version, about = "Simulated ankle-knee prosthesis behind the hardware's iceoryx2 services")]
+#[command(
+    name = "ankle-sim",
+    version,
+    about = "Simulated ankle-knee prosthesis behind the hardware's iceoryx2 services"
+)]
 struct Cli {
     /// Configuration file (TOML); the embedded default when absent.
     #[arg(long)]

@@ -1,0 +1,418 @@
+//! System tests through the real processes: `ankled run` and `ankle-sim` over iceoryx2 shared
+//! memory, with this test as the third process subscribed to commands and status.
+//!
+//! They live in the daemon's package (not in the workspace's `tests/` crate) because Cargo gives
+//! `env!("CARGO_BIN_EXE_<name>")`, the path of a freshly built binary, only to the tests of the
+//! package that defines the binaries. Each test uses its own instance name, so their services
+//! never collide; they run one at a time (a mutex) because the 2-core machine cannot host
+//! several 1 kHz process pairs at once without the scheduling stalls dominating.
+//!
+//! Timing assertions count cycles and use generous bounds, never microseconds.
+
+use ankle_msgs::{CommandFrame, StatusFrame, fault, lock, mode, services};
+use ankled::config::Config;
+use ankled::transport;
+use ankled::walk::{WalkOptions, run_and_record, score};
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+static SERIAL: Mutex<()> = Mutex::new(());
+
+const ANKLED: &str = env!("CARGO_BIN_EXE_ankled");
+const SIM: &str = env!("CARGO_BIN_EXE_ankle-sim");
+
+fn instance(name: &str) -> String {
+    format!("t{}_{name}", std::process::id())
+}
+
+fn config_file(name: &str, toml: &str) -> PathBuf {
+    let p = std::env::temp_dir().join(format!("ankled-test-{}-{name}.toml", std::process::id()));
+    std::fs::File::create(&p).unwrap().write_all(toml.as_bytes()).unwrap();
+    p
+}
+
+fn spawn(bin: &str, args: &[&str]) -> Child {
+    Command::new(bin)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn kill(c: &Child, sig: i32) {
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(c.id() as libc::pid_t, sig) };
+}
+
+fn wait_exit(c: &mut Child, within: Duration) -> Option<i32> {
+    let t0 = Instant::now();
+    while t0.elapsed() < within {
+        if let Some(s) = c.try_wait().unwrap() {
+            return s.code();
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    kill(c, libc::SIGKILL);
+    let _ = c.wait();
+    None
+}
+
+/// The third process: subscribed to `command` and `status`.
+struct Listener {
+    _node: iceoryx2::node::Node<transport::Svc>,
+    st: iceoryx2::port::subscriber::Subscriber<transport::Svc, StatusFrame, ()>,
+    cmd: iceoryx2::port::subscriber::Subscriber<transport::Svc, CommandFrame, ()>,
+    status: Vec<StatusFrame>,
+    commands: Vec<CommandFrame>,
+}
+
+impl Listener {
+    fn new(inst: &str) -> Self {
+        let node = transport::node(&format!("listener_{inst}")).unwrap();
+        let st = transport::subscriber::<StatusFrame>(&node, inst, services::STATUS).unwrap();
+        let cmd = transport::subscriber::<CommandFrame>(&node, inst, services::COMMAND).unwrap();
+        Self { _node: node, st, cmd, status: vec![], commands: vec![] }
+    }
+    fn poll_for(&mut self, d: Duration) {
+        let t0 = Instant::now();
+        while t0.elapsed() < d {
+            self.poll();
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+    fn poll(&mut self) {
+        transport::drain(&self.st, |f| self.status.push(*f));
+        transport::drain(&self.cmd, |f| self.commands.push(*f));
+    }
+    /// Polls while waiting for `c` to exit (so no frame is lost to a full buffer).
+    fn wait_exit(&mut self, c: &mut Child, within: Duration) -> Option<i32> {
+        let t0 = Instant::now();
+        while t0.elapsed() < within {
+            self.poll();
+            if let Some(s) = c.try_wait().unwrap() {
+                self.poll();
+                return s.code();
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        kill(c, libc::SIGKILL);
+        let _ = c.wait();
+        None
+    }
+    /// Polls until `pred` holds for the newest status, or panics after `limit`.
+    fn until(&mut self, limit: Duration, what: &str, pred: impl Fn(&StatusFrame) -> bool) {
+        let t0 = Instant::now();
+        loop {
+            self.poll();
+            if self.status.last().is_some_and(&pred) {
+                return;
+            }
+            assert!(
+                t0.elapsed() < limit,
+                "timed out waiting for {what}; last status {:?}",
+                self.status.last()
+            );
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+}
+
+/// Daemon + simulator + listener on config text `toml`.
+struct Rig {
+    inst: String,
+    daemon: Child,
+    sim: Child,
+    l: Listener,
+    cfg: Config,
+}
+
+fn rig(name: &str, toml: &str, sim_args: &[&str]) -> Rig {
+    let inst = instance(name);
+    let path = config_file(name, toml);
+    let cfg = Config::from_file(&path).unwrap();
+    let l = Listener::new(&inst);
+    let p = path.to_str().unwrap();
+    let daemon = spawn(ANKLED, &["run", "--config", p, "--instance", &inst]);
+    let mut args = vec!["--config", p, "--instance", &inst];
+    args.extend_from_slice(sim_args);
+    let sim = spawn(SIM, &args);
+    Rig { inst, daemon, sim, l, cfg }
+}
+
+impl Drop for Rig {
+    fn drop(&mut self) {
+        kill(&self.sim, libc::SIGKILL);
+        kill(&self.daemon, libc::SIGKILL);
+        let _ = self.sim.wait();
+        let _ = self.daemon.wait();
+    }
+}
+
+fn walk_opts(name: &str, toml: &str, strides: u64) -> (WalkOptions, Config) {
+    let path = config_file(name, toml);
+    let mut cfg = Config::from_file(&path).unwrap();
+    cfg.instance.name = instance(name);
+    (
+        WalkOptions {
+            ankled: ANKLED.into(),
+            sim: SIM.into(),
+            config_path: Some(path),
+            config: cfg.clone(),
+            strides,
+            sim_args: vec![],
+            timeout: Duration::from_secs(120),
+        },
+        cfg,
+    )
+}
+
+#[test]
+fn end_to_end_walk_detects_every_stride_locks_on_schedule_and_tracks_torque() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // The fast motor (Fig. 6's 200 W, 14:1) is not velocity-saturated, so the tracking bound
+    // below is that of the loop, not of the motor; its driver needs up to ≈ 90 A.
+    let toml = "[motor]\nchoice = \"ec4pole30_14\"\n[safety]\nmotor_current_max_a = 150.0\n";
+    let (opts, cfg) = walk_opts("e2e", toml, 5);
+    let rec = run_and_record(&opts).unwrap();
+    let s = score(&rec, &cfg);
+    eprintln!("{s}");
+    assert_eq!(rec.daemon_exit, Some(0), "daemon stderr: {}", rec.daemon_stderr);
+    assert_eq!(s.final_mode, mode::STOPPED);
+    assert!(s.strides_walked >= 6, "{} strides", s.strides_walked);
+    // Every scored heel strike found (one may fall at a window edge), none invented.
+    assert!(s.heel_strikes_found + 1 >= s.heel_strikes_true && s.heel_strikes_true >= 4, "{s}");
+    assert!(s.heel_strikes_spurious <= 1, "{s}");
+    assert!(s.heel_strike_error_ms_max <= 60.0, "{s}");
+    // State disagreement only in the detection lag around the 4 contact events per stride.
+    assert!(s.state_agreement >= 0.85, "{s}");
+    // Fig. 17: WA locked at heel strike (detection + 30 ms servo latency), ET locked in stance,
+    // released by toe-off (≈ 62 % of the Winter 2009 stride) plus latency.
+    assert!(s.wa_lock_delay_ms_mean <= 100.0, "{s}");
+    assert!(s.et_lock_pct_mean > 5.0 && s.et_lock_pct_mean < 62.0, "{s}");
+    assert!(s.et_unlock_pct_mean > s.et_lock_pct_mean && s.et_unlock_pct_mean < 75.0, "{s}");
+    // The in-process test `torque_tracking_error_of_an_unsaturated_motor_is_within_the_lag_bound`
+    // bounds this motor's error by K·φ̇*·Δt (about 4 % RMS of the peak torque there); over the
+    // transport one more cycle of latency and the VM's scheduling stalls add to it.
+    assert!(s.actuator.rms_pct < 12.0, "{s}");
+}
+
+#[test]
+fn killed_simulator_puts_the_daemon_in_the_safe_state_within_stale_cycles_plus_two() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut r = rig(
+        "kill",
+        "[safety]\nstale_cycles = 20\nclear = \"auto\"\nclear_after_healthy_ms = 100.0\nmax_auto_clears = 100\n",
+        &[],
+    );
+    r.l.until(Duration::from_secs(20), "a heel strike", |s| {
+        s.mode == mode::RUNNING && s.heel_strikes >= 2
+    });
+    kill(&r.sim, libc::SIGKILL);
+    let _ = r.sim.wait();
+    r.l.poll_for(Duration::from_millis(400));
+    let n = r.cfg.safety.stale_cycles as u64;
+    let last_sensor = r.l.commands.iter().map(|c| c.sensor_seq).max().unwrap();
+    let c0 = r.l.commands.iter().find(|c| c.sensor_seq == last_sensor).unwrap().seq;
+    let after: Vec<&CommandFrame> = r.l.commands.iter().filter(|c| c.seq >= c0 + n + 2).collect();
+    assert!(after.len() > 100, "the daemon keeps publishing after the simulator died");
+    for c in &after {
+        assert_eq!(c.mode, mode::SAFE, "command {} (last sensor at command {c0})", c.seq);
+        assert_eq!(c.motor_velocity_rad_s, 0.0, "motor held");
+        assert_eq!((c.wa_lock_cmd, c.et_lock_cmd), (lock::LOCKED, lock::UNLOCKED), "safe locks");
+    }
+    let st = r.l.status.last().unwrap();
+    assert!(st.latched_fault_bits & fault::STALE_SENSOR != 0, "stale reported: {st:?}");
+    kill(&r.daemon, libc::SIGTERM);
+    assert_eq!(wait_exit(&mut r.daemon, Duration::from_secs(5)), Some(0));
+}
+
+fn injected(name: &str, inject: &str, expect_bit: u32) {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut r = rig(name, "[safety]\nclear = \"never\"\n", &["--inject", inject]);
+    r.l.until(Duration::from_secs(20), "the safe state", |s| {
+        s.latched_fault_bits & expect_bit != 0
+    });
+    r.l.poll_for(Duration::from_millis(200));
+    // The cycle that first sees the fault already commands the safe state.
+    let first = r.l.status.iter().find(|s| s.fault_bits & expect_bit != 0).unwrap();
+    assert_eq!(first.mode, mode::SAFE, "{first:?}");
+    let cmd = r.l.commands.iter().find(|c| c.seq == first.seq).unwrap();
+    assert_eq!(cmd.motor_velocity_rad_s, 0.0);
+    // Latched: every later command is safe, under clear = "never", even though frames keep coming.
+    assert!(
+        r.l.commands
+            .iter()
+            .filter(|c| c.seq > first.seq)
+            .all(|c| c.mode == mode::SAFE && c.motor_velocity_rad_s == 0.0)
+    );
+    assert!(r.l.status.last().unwrap().latched_fault_bits & expect_bit != 0);
+    kill(&r.daemon, libc::SIGTERM);
+    assert_eq!(wait_exit(&mut r.daemon, Duration::from_secs(5)), Some(0));
+    let _ = r.inst;
+}
+
+#[test]
+fn frozen_sequence_is_stale_and_latches_the_safe_state() {
+    injected("frozen", "freeze-seq@2.5", fault::STALE_SENSOR);
+}
+
+#[test]
+fn nan_sensor_value_latches_the_safe_state_in_the_same_cycle() {
+    injected("nan", "nan@2.5", fault::NON_FINITE);
+}
+
+#[test]
+fn out_of_range_sensor_value_latches_the_safe_state_in_the_same_cycle() {
+    injected("range", "out-of-range@2.5", fault::OUT_OF_RANGE);
+}
+
+#[test]
+fn driver_fault_latches_the_safe_state() {
+    injected("driver", "driver-fault@2.5", fault::DRIVER_FAULT);
+}
+
+#[test]
+fn bad_config_exits_2_naming_the_key_and_starts_nothing() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    for (name, toml, key) in [
+        ("badrate", "[loop]\nrate_hz = 5.0\n", "loop.rate_hz"),
+        ("badkey", "[pid]\nkp = 3.0\n", "pid.kp"),
+        ("badtype", "[user]\nmass_kg = \"heavy\"\n", "user.mass_kg"),
+        ("badmacc", "[maccepa]\nlever_b_mm = 120.0\n", "maccepa.lever_b_mm"),
+    ] {
+        let inst = instance(name);
+        let path = config_file(name, toml);
+        let out = Command::new(ANKLED)
+            .args(["run", "--config", path.to_str().unwrap(), "--instance", &inst])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(key), "{name}: the error names `{key}`: {err}");
+        for svc in [services::COMMAND, services::STATUS, services::SENSOR] {
+            assert!(
+                !transport::exists::<CommandFrame>(&inst, svc)
+                    && !transport::exists::<StatusFrame>(&inst, svc)
+            );
+        }
+    }
+}
+
+#[test]
+fn sigterm_mid_stride_fades_the_torque_out_and_exits_cleanly() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut r = rig("term", "", &[]);
+    // Mid-stance of a tracked stride: the desired torque is large.
+    r.l.until(Duration::from_secs(20), "mid-stance", |s| {
+        s.mode == mode::RUNNING && s.heel_strikes >= 2 && s.phase > 0.3 && s.phase < 0.45
+    });
+    kill(&r.daemon, libc::SIGTERM);
+    let code = r.l.wait_exit(&mut r.daemon, Duration::from_secs(5));
+    assert_eq!(code, Some(0));
+    let fade: Vec<&StatusFrame> = r.l.status.iter().filter(|s| s.mode == mode::FADE_OUT).collect();
+    assert!(!fade.is_empty(), "a fade-out was published");
+    for w in fade.windows(2) {
+        assert!(w[1].torque_scale <= w[0].torque_scale, "the torque scale never rises");
+    }
+    let dur_s = (fade.last().unwrap().t_ns - fade[0].t_ns) as f64 * 1e-9;
+    let want = r.cfg.safety.fade_out_ms * 1e-3;
+    assert!(
+        (dur_s - want).abs() <= 0.1 * want + 0.05,
+        "fade lasted {dur_s:.3} s, configured {want} s; last status {:?}",
+        r.l.status.last()
+    );
+    assert!(fade[0].torque_scale > 0.9);
+    let last = r.l.commands.last().unwrap();
+    assert_eq!(last.mode, mode::STOPPED);
+    assert_eq!(last.motor_velocity_rad_s, 0.0);
+}
+
+#[test]
+fn second_sigterm_exits_at_once_in_the_safe_state() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut r = rig("term2", "", &[]);
+    r.l.until(Duration::from_secs(20), "running", |s| {
+        s.mode == mode::RUNNING && s.heel_strikes >= 1
+    });
+    kill(&r.daemon, libc::SIGTERM);
+    std::thread::sleep(Duration::from_millis(50));
+    kill(&r.daemon, libc::SIGTERM);
+    let t = Instant::now();
+    let code = r.l.wait_exit(&mut r.daemon, Duration::from_secs(5));
+    assert_eq!(code, Some(0));
+    assert!(
+        t.elapsed() < Duration::from_millis(400),
+        "exited {:?} after the second SIGTERM",
+        t.elapsed()
+    );
+    let fade = r.l.status.iter().filter(|s| s.mode == mode::FADE_OUT).count() as f64;
+    assert!(
+        fade * r.cfg.period_s() < 0.5 * r.cfg.safety.fade_out_ms * 1e-3,
+        "the fade was cut short"
+    );
+    let last = r.l.commands.last().unwrap();
+    assert_eq!(
+        (last.mode, last.motor_velocity_rad_s, last.wa_lock_cmd, last.et_lock_cmd),
+        (mode::STOPPED, 0.0, lock::LOCKED, lock::UNLOCKED)
+    );
+}
+
+#[test]
+fn notify_protocol_ready_watchdog_status_stopping_on_a_socket_the_test_creates() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    use std::os::unix::net::UnixDatagram;
+    let path = std::env::temp_dir().join(format!("ankled-notify-{}.sock", std::process::id()));
+    let _ = std::fs::remove_file(&path);
+    let sock = UnixDatagram::bind(&path).unwrap();
+    sock.set_read_timeout(Some(Duration::from_millis(50))).unwrap();
+    let inst = instance("notify");
+    let mut d = Command::new(ANKLED)
+        .args(["run", "--instance", &inst])
+        .env("NOTIFY_SOCKET", &path)
+        .env("WATCHDOG_USEC", "200000")
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut msgs: Vec<(Duration, String)> = vec![];
+    let t0 = Instant::now();
+    let mut buf = [0u8; 4096];
+    let mut term_at = None;
+    while t0.elapsed() < Duration::from_secs(6) {
+        if let Ok(n) = sock.recv(&mut buf) {
+            msgs.push((t0.elapsed(), String::from_utf8_lossy(&buf[..n]).into_owned()));
+        }
+        if term_at.is_none() && t0.elapsed() > Duration::from_millis(2500) {
+            kill(&d, libc::SIGTERM);
+            term_at = Some(t0.elapsed());
+        }
+        if msgs.iter().any(|(_, m)| m.contains("STOPPING=1")) {
+            break;
+        }
+    }
+    assert_eq!(wait_exit(&mut d, Duration::from_secs(5)), Some(0));
+    let _ = std::fs::remove_file(&path);
+    let ready = msgs.iter().position(|(_, m)| m.contains("READY=1")).expect("READY=1 sent");
+    assert!(msgs[ready].1.contains("STATUS="), "READY comes with a status line");
+    let term_at = term_at.unwrap();
+    let pings: Vec<Duration> = msgs
+        .iter()
+        .filter(|(t, m)| m.contains("WATCHDOG=1") && *t < term_at)
+        .map(|(t, _)| *t)
+        .collect();
+    // WATCHDOG_USEC = 200 ms → a ping every 100 ms while the loop runs (≈ 20 in 2.5 s).
+    assert!(pings.len() >= 10, "{} watchdog pings: {msgs:?}", pings.len());
+    assert!(
+        msgs.iter().position(|(_, m)| m.contains("WATCHDOG=1")).unwrap() > ready,
+        "no ping before READY"
+    );
+    assert!(
+        msgs.iter().any(|(_, m)| m.starts_with("STATUS=") && m.contains("cycles=")),
+        "periodic STATUS= lines"
+    );
+    assert!(msgs.last().unwrap().1.contains("STOPPING=1"));
+}
