@@ -570,3 +570,19 @@ pub fn run_process(cfg: &Config, opts: &SimOptions) -> anyhow::Result<u64> {
 }
 
 use crate::rt::RtOutcome;
+
+/// `n` sensor frames of the simulator driven in-process by a controller of the same
+/// configuration (1 kHz, frames `seq` 1..=n): realistic inputs for benches and replay tests.
+pub fn closed_loop_frames(cfg: &Config, n: usize) -> anyhow::Result<Vec<SensorFrame>> {
+    let mut ctl = crate::controller::Controller::new(cfg)?;
+    let mut sim = Simulator::new(cfg)?;
+    let period = (1e9 / cfg.sim.rate_hz) as u64;
+    let mut frames = Vec::with_capacity(n);
+    for k in 1..=n as u64 {
+        let out = sim.step(k * period);
+        let (cmd, _) = ctl.step(k * period, &out.sensor);
+        sim.command(&cmd);
+        frames.push(out.sensor);
+    }
+    Ok(frames)
+}
