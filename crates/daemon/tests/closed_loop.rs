@@ -286,3 +286,32 @@ fn the_slow_motor_tracks_worse_than_the_fast_one_as_in_fig_6() {
     );
     assert!(slow > mid && slow > fast, "the 60 W motor is the worst tracker");
 }
+
+#[test]
+fn a_torque_beyond_the_actuators_reach_latches_the_unreachable_fault_after_the_configured_cycles() {
+    // A 2 kN/m spring reaches only ≈ 15 N·m (the reach scales with k): push-off is out of reach.
+    let cfg = cfg_with("[maccepa]\nspring_rate_n_per_m = 2000.0\n[safety]\nclear = \"never\"\nunreachable_cycles = 50\n");
+    let peak = Controller::new(&cfg).unwrap().actuator().peak().torque_nm;
+    assert!(peak < 60.0, "reach {peak:.1} N·m");
+    let mut ctl = Controller::new(&cfg).unwrap();
+    let mut sim = Simulator::new(&cfg).unwrap();
+    let mut run_len = 0u32;
+    for k in 1..=6000u64 {
+        let t = k * 1_000_000;
+        let out = sim.step(t);
+        let (cmd, st) = ctl.step(t, &out.sensor);
+        sim.command(&cmd);
+        if st.actuator_torque_nm.abs() > peak {
+            run_len += 1;
+        } else if st.mode == mode::RUNNING {
+            run_len = 0;
+        }
+        if st.latched_fault_bits & ankle_msgs::fault::UNREACHABLE_TORQUE != 0 {
+            assert_eq!(st.mode, mode::SAFE);
+            assert_eq!(cmd.motor_velocity_rad_s, 0.0);
+            assert_eq!(run_len, cfg.safety.unreachable_cycles + 1, "latched after exactly unreachable_cycles + 1 cycles beyond reach");
+            return;
+        }
+    }
+    panic!("the unreachable torque was never reported");
+}

@@ -4,7 +4,6 @@
 //! ankle-sim [--config FILE] [--instance NAME] [--strides N] [--inject KIND@SECONDS]...
 //! ```
 
-use ankled::config::Config;
 use ankled::sim::{Injection, SimOptions, run_process};
 use clap::Parser;
 use std::path::PathBuf;
@@ -56,6 +55,3 @@ fn main() -> ExitCode {
         }
     }
 }
-
-#[allow(dead_code)]
-fn _config_type_check(_: Config) {}
