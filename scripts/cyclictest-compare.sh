@@ -15,8 +15,8 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
 # cyclictest: one SCHED_FIFO 80 thread (ankled's default priority), 1000 µs interval,
-# clock_nanosleep absolute, memory locked, a 1 µs histogram up to 20 ms.
-cyclictest -m -p 80 -i 1000 -n -t 1 -h 20000 -q -D "${secs}s" > "$tmp/cyclictest.txt" 2>&1 &
+# clock_nanosleep (its default), memory locked, a 1 µs histogram up to 20 ms (overflows counted).
+cyclictest -m -p 80 -i 1000 -t 1 -h 20000 -q -D "${secs}s" > "$tmp/cyclictest.txt" 2>&1 &
 cpid=$!
 strides=$(( secs > 4 ? secs - 3 : 1 ))
 "$bin/ankled" walk --strides "$strides" > "$tmp/walk.txt" || true
@@ -28,7 +28,9 @@ echo
 read -r c50 c99 c999 cmax cn < <(awk '
     /^[0-9]+[ \t]+[0-9]+/ { v[$1+0] += $2; n += $2 }
     /# Max Latencies/ { mx = $NF + 0 }
+    /# Histogram Overflows/ { ov = $NF + 0 }
     END {
+        n += ov
         acc = 0; p50 = p99 = p999 = -1
         for (i = 0; i <= 20000; i++) {
             acc += v[i]

@@ -166,12 +166,19 @@ fn main() -> ExitCode {
     }
 }
 
-/// `text` with `[motor] choice` set to `m` (appending a `[motor]` table when absent).
+/// `text` with `[motor] choice` set to `m` (and the safety current limit sized for its driver).
 fn override_motor(text: &str, m: &str) -> String {
     let mut table: toml::Table = text.parse().unwrap_or_default();
     let motor = table.entry("motor").or_insert_with(|| toml::Value::Table(toml::Table::new()));
     if let toml::Value::Table(t) = motor {
         t.insert("choice".into(), toml::Value::String(m.into()));
+    }
+    // The current check must sit above this motor's driver limit (the 200 W options draw up to
+    // ≈ 90 A), unless the file sets its own.
+    let safety = table.entry("safety").or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    if let toml::Value::Table(t) = safety {
+        let limit = 1.2 * ankled::sim::motor_spec(m).current_max_a;
+        t.entry("motor_current_max_a").or_insert(toml::Value::Float(limit));
     }
     toml::to_string(&table).unwrap_or_default()
 }

@@ -108,6 +108,10 @@ pub struct WalkSummary {
     pub lost_status: u64,
     pub final_mode: u32,
     pub latched: u32,
+    /// Entries into the safe state while walking (before the simulator's last truth frame).
+    pub safe_episodes: usize,
+    /// Fault bits latched during those episodes.
+    pub episode_faults: u32,
     pub degraded: u32,
     pub daemon_exit: Option<i32>,
 }
@@ -346,6 +350,16 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     s.et_lock_pct_mean = mean(&et_on);
     s.et_unlock_pct_mean = mean(&et_off);
 
+    // Safe-state episodes while the walker was walking (the end of the run, when the simulator
+    // has exited, is stale by construction and not counted).
+    let t_last_truth = truth.last().map_or(0, |t| t.t_ns);
+    for w in rec.status.windows(2) {
+        if w[1].t_ns <= t_last_truth && w[1].mode == mode::SAFE && w[0].mode != mode::SAFE {
+            s.safe_episodes += 1;
+            s.episode_faults |= w[1].latched_fault_bits;
+        }
+    }
+
     // Timing.
     let late: Vec<u64> = rec.status.iter().map(|st| st.wake_lateness_ns).collect();
     s.lateness = exact_summary(&late);
@@ -439,12 +453,20 @@ impl fmt::Display for WalkSummary {
             us(self.latency.p99_ns),
             us(self.latency.max_ns)
         )?;
+        let mut names = String::new();
+        for (b, n) in ankle_msgs::fault::NAMES {
+            if self.episode_faults & b != 0 {
+                names.push_str(if names.is_empty() { "" } else { ", " });
+                names.push_str(n);
+            }
+        }
         write!(
             f,
-            "daemon: final mode {}, exit code {}, latched faults {:#x}, status frames lost {}",
+            "daemon: {} safe-state episodes while walking{}; final mode {}, exit code {}, status frames lost {}",
+            self.safe_episodes,
+            if names.is_empty() { String::new() } else { format!(" ({names})") },
             mode_name(self.final_mode),
             self.daemon_exit.map_or("?".to_string(), |c| c.to_string()),
-            self.latched,
             self.lost_status
         )
     }

@@ -290,7 +290,9 @@ fn the_slow_motor_tracks_worse_than_the_fast_one_as_in_fig_6() {
 #[test]
 fn a_torque_beyond_the_actuators_reach_latches_the_unreachable_fault_after_the_configured_cycles() {
     // A 2 kN/m spring reaches only ≈ 15 N·m (the reach scales with k): push-off is out of reach.
-    let cfg = cfg_with("[maccepa]\nspring_rate_n_per_m = 2000.0\n[safety]\nclear = \"never\"\nunreachable_cycles = 50\n");
+    let cfg = cfg_with(
+        "[maccepa]\nspring_rate_n_per_m = 2000.0\n[safety]\nclear = \"never\"\nunreachable_cycles = 50\n",
+    );
     let peak = Controller::new(&cfg).unwrap().actuator().peak().torque_nm;
     assert!(peak < 60.0, "reach {peak:.1} N·m");
     let mut ctl = Controller::new(&cfg).unwrap();
@@ -309,7 +311,11 @@ fn a_torque_beyond_the_actuators_reach_latches_the_unreachable_fault_after_the_c
         if st.latched_fault_bits & ankle_msgs::fault::UNREACHABLE_TORQUE != 0 {
             assert_eq!(st.mode, mode::SAFE);
             assert_eq!(cmd.motor_velocity_rad_s, 0.0);
-            assert_eq!(run_len, cfg.safety.unreachable_cycles + 1, "latched after exactly unreachable_cycles + 1 cycles beyond reach");
+            assert_eq!(
+                run_len,
+                cfg.safety.unreachable_cycles + 1,
+                "latched after exactly unreachable_cycles + 1 cycles beyond reach"
+            );
             return;
         }
     }
