@@ -449,8 +449,12 @@ impl Controller {
             Some(ph) => scale * self.p.torque_fraction * self.reference.sample(ph).ankle_torque_nm,
             None => 0.0,
         };
-        let tau_et = self.et_share(s);
-        let tau_p = self.parallel_torque(s.ankle_angle_rad);
+        // A frame that failed its checks contributes nothing (its values may be NaN).
+        let (tau_et, tau_p) = if usable {
+            (self.et_share(s), self.parallel_torque(s.ankle_angle_rad))
+        } else {
+            (0.0, 0.0)
+        };
         let mut tau_a = tau_d - tau_et - tau_p;
         if tau_a.abs() > self.p.torque_max_nm {
             tau_a = self.p.torque_max_nm.copysign(tau_a);
@@ -477,7 +481,8 @@ impl Controller {
         }
 
         // 6. moment-arm set-point relative to the shank
-        let phi_sp = s.ankle_angle_rad + alpha;
+        let theta = if usable { s.ankle_angle_rad } else { finite_or_zero(s.ankle_angle_rad) };
+        let phi_sp = theta + alpha;
 
         // 8 (latch first, so the PID is not run into a safe state)
         let latched = self.safety.latch(t_ns, bits);
@@ -548,7 +553,7 @@ impl Controller {
             heel_strikes: self.phase.strikes(),
             desired_torque_nm: tau_d,
             actuator_torque_nm: tau_a,
-            measured_torque_nm: self.measured_torque(s),
+            measured_torque_nm: finite_or_zero(self.measured_torque(s)),
             alpha_setpoint_rad: alpha,
             moment_arm_setpoint_rad: phi_sp,
             torque_scale: scale,
@@ -600,6 +605,10 @@ impl Controller {
     pub fn reference(&self) -> &GaitCycle {
         &self.reference
     }
+}
+
+fn finite_or_zero(v: f64) -> f64 {
+    if v.is_finite() { v } else { 0.0 }
 }
 
 /// knee-core's state as the wire value.

@@ -309,7 +309,8 @@ mod tests {
 
     #[test]
     fn latched_faults_stay_under_never_and_clear_under_auto_after_the_healthy_time() {
-        let mut s = sup();
+        let never = Config::from_toml_str("[safety]\nclear = \"never\"\n").unwrap();
+        let mut s = Supervisor::new(&never);
         assert_eq!(s.latch(0, fault::STALE_SENSOR), fault::STALE_SENSOR);
         assert_eq!(s.latch(10_000_000_000, 0), fault::STALE_SENSOR, "never clears");
         assert_eq!(s.latch(0, fault::LIMITED), fault::STALE_SENSOR, "LIMITED is not latched");

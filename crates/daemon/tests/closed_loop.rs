@@ -321,3 +321,39 @@ fn a_torque_beyond_the_actuators_reach_latches_the_unreachable_fault_after_the_c
     }
     panic!("the unreachable torque was never reported");
 }
+
+#[test]
+fn a_nan_frame_never_puts_a_nan_into_a_command_or_status() {
+    let cfg = Config::default_config();
+    let mut ctl = Controller::new(&cfg).unwrap();
+    let mut sim = Simulator::new(&cfg).unwrap();
+    for k in 1..=3000u64 {
+        let t = k * 1_000_000;
+        let mut out = sim.step(t);
+        if k % 500 == 0 {
+            out.sensor.ankle_angle_rad = f64::NAN;
+            out.sensor.spring_force_n = f64::INFINITY;
+            out.sensor.insole_prosthesis_n[3] = f32::NAN;
+        }
+        let (cmd, st) = ctl.step(t, &out.sensor);
+        sim.command(&cmd);
+        let vals = [
+            cmd.motor_velocity_rad_s,
+            cmd.moment_arm_setpoint_rad,
+            cmd.pretension_setpoint_m,
+            st.phase,
+            st.stride_s,
+            st.desired_torque_nm,
+            st.actuator_torque_nm,
+            st.measured_torque_nm,
+            st.alpha_setpoint_rad,
+            st.moment_arm_setpoint_rad,
+            st.torque_scale,
+        ];
+        assert!(vals.iter().all(|v| v.is_finite()), "cycle {k}: {cmd:?} {st:?}");
+        if k % 500 == 0 {
+            assert_eq!(st.mode, mode::SAFE, "cycle {k}");
+            assert!(st.fault_bits & ankle_msgs::fault::NON_FINITE != 0);
+        }
+    }
+}

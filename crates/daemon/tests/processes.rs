@@ -306,7 +306,8 @@ fn bad_config_exits_2_naming_the_key_and_starts_nothing() {
 #[test]
 fn sigterm_mid_stride_fades_the_torque_out_and_exits_cleanly() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut r = rig("term", "", &[]);
+    // A generous stale limit: a scheduling stall of the VM must not end the fade early.
+    let mut r = rig("term", "[safety]\nstale_cycles = 200\n", &[]);
     // Mid-stance of a tracked stride: the desired torque is large.
     r.l.until(Duration::from_secs(20), "mid-stance", |s| {
         s.mode == mode::RUNNING && s.heel_strikes >= 2 && s.phase > 0.3 && s.phase < 0.45
@@ -335,7 +336,7 @@ fn sigterm_mid_stride_fades_the_torque_out_and_exits_cleanly() {
 #[test]
 fn second_sigterm_exits_at_once_in_the_safe_state() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut r = rig("term2", "", &[]);
+    let mut r = rig("term2", "[safety]\nstale_cycles = 200\n", &[]);
     r.l.until(Duration::from_secs(20), "running", |s| {
         s.mode == mode::RUNNING && s.heel_strikes >= 1
     });
