@@ -37,6 +37,9 @@ pub struct LoopShared {
     pub heel_strikes: AtomicU64,
     pub overruns: AtomicU64,
     pub degraded: AtomicU32,
+    /// Whether cycles go to the recorder (`ankled ctl record start|stop`); true at start when a
+    /// recorder is configured.
+    pub recording: AtomicBool,
     pub lateness: Histogram,
     pub compute: Histogram,
     pub done: AtomicBool,
@@ -247,6 +250,7 @@ fn control_thread(
         transport::send(&cmd_pub, &cmd);
         transport::send(&st_pub, &st);
         if let Some(r) = opts.recorder.as_mut() {
+            rec.t_ns = wake;
             rec.sensor = sensor;
             rec.command = cmd;
             rec.status = st;
