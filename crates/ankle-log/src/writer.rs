@@ -227,12 +227,21 @@ struct WriterState {
 impl WriterState {
     fn open(&mut self) -> Result<Open, RecorderError> {
         let path = self.cfg.dir.join(format!("{}-{}.mcap", self.cfg.prefix, self.next_index));
+        let r = self.try_open(&path);
+        if r.is_err() {
+            // Leave no half-written file behind (e.g. on a full disk).
+            let _ = std::fs::remove_file(&path);
+        }
+        r
+    }
+
+    fn try_open(&mut self, path: &Path) -> Result<Open, RecorderError> {
         self.next_index += 1;
         let err = |e: &dyn std::fmt::Display| RecorderError::Open {
             path: path.display().to_string(),
             message: e.to_string(),
         };
-        let file = File::create(&path).map_err(|e| err(&e))?;
+        let file = File::create(path).map_err(|e| err(&e))?;
         let compression = match self.cfg.compression {
             Compress::None => None,
             Compress::Lz4 => Some(Compression::Lz4),
@@ -262,8 +271,8 @@ impl WriterState {
         w.flush().map_err(|e| err(&e))?;
         self.stats.files.fetch_add(1, Ordering::Relaxed);
         self.stats.healthy.store(true, Ordering::Relaxed);
-        self.files.push(path.clone());
-        Ok(Open { w, path, ids, opened: Instant::now(), bytes: 0 })
+        self.files.push(path.to_path_buf());
+        Ok(Open { w, path: path.to_path_buf(), ids, opened: Instant::now(), bytes: 0 })
     }
 
     fn finish(&mut self, mut f: Open) -> Result<(), RecorderError> {

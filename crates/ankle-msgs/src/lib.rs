@@ -437,6 +437,8 @@ wire_frame! {
         overruns: u64 = "1",
         /// Age of the sensor frame used at the time of the controller step.
         sensor_age_ns: u64 = "ns",
+        /// Records the flight recorder has dropped since start (ring full or disk full).
+        recorder_dropped: u64 = "1",
     }
 }
 

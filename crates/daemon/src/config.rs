@@ -52,6 +52,53 @@ pub struct Config {
     pub limits: Limits,
     pub safety: Safety,
     pub sim: Sim,
+    pub recorder: RecorderSection,
+}
+
+/// `[recorder]`: the MCAP flight recorder (`ankle-log`). Frozen while running, except
+/// start/stop through the control plane.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RecorderSection {
+    /// Record every cycle (default false; `ankled run --record DIR` also enables it).
+    pub enabled: bool,
+    /// Folder for the files (default `/var/log/ankled`, writable in the systemd unit).
+    pub dir: String,
+    /// File name prefix; files are `<prefix>-<unix time>-<n>.mcap`.
+    pub prefix: String,
+    /// Uncompressed chunk size, KiB (default 256).
+    pub chunk_kib: u32,
+    /// Longest time between chunk flushes, ms (default 50): bounds the loss on SIGKILL.
+    pub flush_ms: f64,
+    /// Ring capacity, records (one per cycle; default 8192 = 8 s at 1 kHz).
+    pub queue_records: u32,
+    /// Rotate at this file size, MiB (0 = never; default 512).
+    pub rotate_mib: f64,
+    /// Rotate after this many minutes (0 = never; default 0).
+    pub rotate_minutes: f64,
+    /// `"zstd"`, `"lz4"` or `"none"` (default zstd).
+    pub compression: String,
+}
+
+impl RecorderSection {
+    /// The writer's settings; `dir_override` replaces `dir`.
+    pub fn to_recorder_config(&self, dir_override: Option<&Path>) -> ankle_log::RecorderConfig {
+        let dir =
+            dir_override.map_or_else(|| std::path::PathBuf::from(&self.dir), Path::to_path_buf);
+        let mut c = ankle_log::RecorderConfig::new(dir, &self.prefix);
+        c.chunk_bytes = u64::from(self.chunk_kib) * 1024;
+        c.flush_interval = std::time::Duration::from_secs_f64(self.flush_ms * 1e-3);
+        c.queue_capacity = self.queue_records as usize;
+        c.rotate_bytes = (self.rotate_mib > 0.0).then(|| (self.rotate_mib * 1048576.0) as u64);
+        c.rotate_after = (self.rotate_minutes > 0.0)
+            .then(|| std::time::Duration::from_secs_f64(self.rotate_minutes * 60.0));
+        c.compression = match self.compression.as_str() {
+            "none" => ankle_log::Compress::None,
+            "lz4" => ankle_log::Compress::Lz4,
+            _ => ankle_log::Compress::Zstd,
+        };
+        c
+    }
 }
 
 /// `[instance]`: naming of the shared-memory services.
@@ -302,6 +349,19 @@ impl Config {
         Self::from_toml_str(&text)
     }
 
+    /// `text` merged over the embedded default, as TOML text: the complete configuration a run
+    /// used, self-contained (stored in each log file so a replay rebuilds the same controller).
+    pub fn merged_toml(text: &str) -> Result<String, ConfigError> {
+        let mut base: toml::Table = DEFAULT_TOML.parse().map_err(|e: toml::de::Error| {
+            ConfigError::Syntax { message: format!("embedded default: {e}") }
+        })?;
+        let over: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ConfigError::Syntax { message: e.to_string() })?;
+        merge(&mut base, over, "")?;
+        toml::to_string(&base).map_err(|e| ConfigError::Syntax { message: e.to_string() })
+    }
+
     /// The embedded default.
     pub fn default_config() -> Self {
         Self::from_toml_str("").expect("the embedded default config is valid (tested)")
@@ -330,6 +390,50 @@ impl Config {
                 });
             }
             Ok(())
+        }
+        let r = &self.recorder;
+        range(
+            "recorder.chunk_kib",
+            f64::from(r.chunk_kib),
+            4.0,
+            65536.0,
+            "must be in [4, 65536] KiB",
+        )?;
+        range("recorder.flush_ms", r.flush_ms, 5.0, 1000.0, "must be in [5, 1000] ms")?;
+        range(
+            "recorder.queue_records",
+            f64::from(r.queue_records),
+            16.0,
+            1048576.0,
+            "must be in [16, 1048576]",
+        )?;
+        range(
+            "recorder.rotate_mib",
+            r.rotate_mib,
+            0.0,
+            1048576.0,
+            "must be in [0, 1048576] MiB (0 = never)",
+        )?;
+        range(
+            "recorder.rotate_minutes",
+            r.rotate_minutes,
+            0.0,
+            10080.0,
+            "must be in [0, 10080] min (0 = never)",
+        )?;
+        if !["zstd", "lz4", "none"].contains(&r.compression.as_str()) {
+            return Err(ConfigError::Range {
+                key: "recorder.compression",
+                value: format!("{:?}", r.compression),
+                limit: "must be \"zstd\", \"lz4\" or \"none\"",
+            });
+        }
+        if r.prefix.is_empty() || r.prefix.contains('/') {
+            return Err(ConfigError::Range {
+                key: "recorder.prefix",
+                value: format!("{:?}", r.prefix),
+                limit: "must be a non-empty file name without '/'",
+            });
         }
         let n = &self.instance.name;
         if n.is_empty()

@@ -20,7 +20,7 @@
 use crate::config::Config;
 use crate::controller::Controller;
 use crate::histogram::Histogram;
-use crate::hook::{CycleRecord, CycleSink};
+use crate::hook::{CycleRecord, CycleSink, EventRecord, event_kind};
 use crate::rt::{self, RtOutcome, RtRequest};
 use crate::{notify, transport};
 use ankle_msgs::{CommandFrame, SensorFrame, StatusFrame, fault, mode, services};
@@ -76,6 +76,7 @@ pub fn run(cfg: Config, controller: Controller, opts: RunOptions) -> anyhow::Res
         rt::lock_memory(&mut outcome);
     }
     let shared = Arc::new(LoopShared::default());
+    shared.recording.store(opts.recorder.is_some(), Relaxed);
     let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<RtOutcome, String>>();
     let sh = shared.clone();
     let cfg2 = cfg.clone();
@@ -221,6 +222,7 @@ fn control_thread(
     let mut overruns = 0u64;
     let mut last_compute = 0u64;
     let mut stop_requested = false;
+    let mut force_stopped = false;
     let mut deadline = rt::now_ns() + period;
     loop {
         rt::sleep_until_ns(deadline);
@@ -238,18 +240,28 @@ fn control_thread(
         if (term >= 1 || limit_hit) && !stop_requested {
             ctl.request_stop(wake);
             stop_requested = true;
+            if let Some(r) = opts.recorder.as_mut() {
+                r.event(&EventRecord::new(wake, event_kind::STOP_REQUESTED, 0, 0.0, 0.0, "stop"));
+            }
         }
-        if term >= 2 {
+        if term >= 2 && !force_stopped {
             ctl.force_stop();
+            force_stopped = true;
+            if let Some(r) = opts.recorder.as_mut() {
+                r.event(&EventRecord::new(wake, event_kind::FORCE_STOP, 0, 0.0, 0.0, "force_stop"));
+            }
         }
         let (cmd, mut st) = ctl.step(wake, &sensor);
         st.wake_lateness_ns = late;
         st.compute_ns = last_compute;
         st.overruns = overruns;
         st.degraded_bits = degraded;
+        st.recorder_dropped = opts.recorder.as_ref().map_or(0, |r| r.dropped());
         transport::send(&cmd_pub, &cmd);
         transport::send(&st_pub, &st);
-        if let Some(r) = opts.recorder.as_mut() {
+        if let Some(r) = opts.recorder.as_mut()
+            && sh.recording.load(Relaxed)
+        {
             rec.t_ns = wake;
             rec.sensor = sensor;
             rec.command = cmd;

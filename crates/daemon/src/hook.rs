@@ -31,6 +31,11 @@ pub mod event_kind {
     pub const RECORDING: u32 = 4;
     /// Mode change: `code` = new mode, `previous` = old mode.
     pub const MODE: u32 = 5;
+    /// The loop asked the controller to stop (first SIGTERM, or `--max-cycles` reached) before
+    /// the cycle at `t_ns`: the fade-out starts. Replay re-applies it.
+    pub const STOP_REQUESTED: u32 = 6;
+    /// The loop forced the stop (second SIGTERM) before the cycle at `t_ns`. Replay re-applies it.
+    pub const FORCE_STOP: u32 = 7;
 }
 
 /// A discrete event (fixed size, `Copy`, no padding: 8 + 4 + 4 + 8 + 8 + 48 = 80 bytes).

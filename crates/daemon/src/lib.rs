@@ -14,6 +14,8 @@ pub mod daemon;
 pub mod histogram;
 pub mod hook;
 pub mod notify;
+pub mod recorder;
+pub mod replay;
 pub mod rt;
 pub mod safety;
 pub mod sim;

@@ -37,6 +37,9 @@ enum Cmd {
         /// Stop (with the fade-out) after this many cycles.
         #[arg(long)]
         max_cycles: Option<u64>,
+        /// Record every cycle (MCAP) into this folder (overrides `[recorder] dir` and enables it).
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
     /// The main job: start the simulated prosthesis and the daemon as two processes, walk, score.
     Walk {
@@ -57,6 +60,38 @@ enum Cmd {
     CheckConfig { file: PathBuf },
     /// Print the embedded default configuration.
     PrintDefaultConfig,
+    /// Flight-recorder files: summary, recover, export.
+    Log {
+        #[command(subcommand)]
+        action: LogCmd,
+    },
+    /// Run the controller over a recorded file's sensor frames and compare the commands.
+    Replay {
+        /// The recorded file.
+        file: PathBuf,
+        /// A changed configuration: report where it would have commanded differently (default:
+        /// the configuration stored in the file, which must reproduce the commands bit for bit).
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum LogCmd {
+    /// Duration, messages per channel, drops, faults, overruns.
+    Summary { file: PathBuf },
+    /// Turn a file whose writer was killed into a complete, indexed file of every whole chunk.
+    Recover { input: PathBuf, output: PathBuf },
+    /// Export one channel (e.g. /status) as CSV.
+    Export {
+        file: PathBuf,
+        /// Channel topic: /sensor, /command, /status or /event.
+        #[arg(long, default_value = "/status")]
+        topic: String,
+        /// Output CSV path.
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 fn bad_config(e: impl std::fmt::Display) -> ExitCode {
@@ -72,7 +107,7 @@ fn main() -> ExitCode {
         motor: None,
         sim_arg: vec![],
     }) {
-        Cmd::Run { config, instance, max_cycles } => {
+        Cmd::Run { config, instance, max_cycles, record } => {
             let cfg = match ankled::load_config(config.as_deref(), instance.as_deref()) {
                 Ok(c) => c,
                 Err(e) => return bad_config(e),
@@ -81,12 +116,50 @@ fn main() -> ExitCode {
                 Ok(c) => c,
                 Err(e) => return bad_config(e),
             };
-            match run(cfg, ctl, RunOptions { max_cycles, recorder: None }) {
+            let (sink, writer) = if record.is_some() || cfg.recorder.enabled {
+                let text = config.as_deref().map(std::fs::read_to_string).transpose();
+                let merged = match text.map_err(|e| e.to_string()).and_then(|t| {
+                    Config::merged_toml(t.as_deref().unwrap_or("")).map_err(|e| e.to_string())
+                }) {
+                    Ok(m) => m,
+                    Err(e) => return bad_config(e),
+                };
+                let mut rc = cfg.recorder.to_recorder_config(record.as_deref());
+                // A restart must never overwrite an earlier run's files.
+                let start_s = std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.as_secs());
+                rc.prefix = format!("{}-{start_s}", rc.prefix);
+                let md = ankled::recorder::session_metadata(&merged, &cfg.instance.name);
+                match ankled::recorder::RecorderSink::start(rc, md) {
+                    Ok((s, w)) => (Some(Box::new(s) as Box<dyn ankled::hook::CycleSink>), Some(w)),
+                    Err(e) => {
+                        eprintln!("ankled: recorder: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                }
+            } else {
+                (None, None)
+            };
+            match run(cfg, ctl, RunOptions { max_cycles, recorder: sink }) {
                 Ok(r) => {
                     eprintln!(
-                        "ankled: stopped after {} cycles; lateness {}; compute {}; overruns {}",
-                        r.cycles, r.lateness, r.compute, r.overruns
+                        "ankled: stopped after {} cycles; lateness {}; compute {}; overruns {}; recorder dropped {}",
+                        r.cycles, r.lateness, r.compute, r.overruns, r.recorder_dropped
                     );
+                    if let Some(w) = writer {
+                        match w.stop() {
+                            Ok(files) => {
+                                for f in files {
+                                    eprintln!("ankled: recorded {}", f.display());
+                                }
+                            }
+                            Err(e) => {
+                                eprintln!("ankled: recorder: {e}");
+                                return ExitCode::FAILURE;
+                            }
+                        }
+                    }
                     ExitCode::SUCCESS
                 }
                 Err(e) => {
@@ -162,6 +235,59 @@ fn main() -> ExitCode {
         Cmd::PrintDefaultConfig => {
             print!("{DEFAULT_TOML}");
             ExitCode::SUCCESS
+        }
+        Cmd::Log { action } => log_cmd(action),
+        Cmd::Replay { file, config } => replay_cmd(&file, config.as_deref()),
+    }
+}
+
+fn log_cmd(action: LogCmd) -> ExitCode {
+    let result = match action {
+        LogCmd::Summary { file } => ankle_log::read(&file).map(|l| {
+            print!("{}", ankle_log::summary(&l, &file.display().to_string()));
+        }),
+        LogCmd::Recover { input, output } => ankle_log::recover(&input, &output).map(|r| {
+            println!(
+                "{}: {} messages on {} channels written to {}{}",
+                input.display(),
+                r.messages,
+                r.channels,
+                output.display(),
+                if r.was_complete { " (the input was already complete)" } else { "" }
+            );
+        }),
+        LogCmd::Export { file, topic, out } => ankle_log::read(&file).and_then(|l| {
+            ankle_log::export_csv(&l, &file.display().to_string(), &topic, &out)
+                .map(|n| println!("{n} rows of {topic} written to {}", out.display()))
+        }),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("ankled log: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn replay_cmd(file: &std::path::Path, config: Option<&std::path::Path>) -> ExitCode {
+    let run = || -> anyhow::Result<ankled::replay::ReplayReport> {
+        let log = ankle_log::read(file)?;
+        let cfg = match config {
+            Some(p) => Config::from_file(p)?,
+            None => ankled::replay::recorded_config(&log)?,
+        };
+        Ok(ankled::replay::replay(&log, &cfg, &mut ankled::replay::no_parameters)?)
+    };
+    match run() {
+        Ok(r) => {
+            print!("{}", r.text());
+            // Against the recorded config the commands must be bit-exact.
+            if config.is_none() && !r.bit_exact() { ExitCode::FAILURE } else { ExitCode::SUCCESS }
+        }
+        Err(e) => {
+            eprintln!("ankled replay: {e:#}");
+            ExitCode::FAILURE
         }
     }
 }

@@ -68,14 +68,14 @@ fn to_py<'py>(py: Python<'py>, col: Column, n: usize, count: usize) -> PyResult<
     })
 }
 
+/// `(channels, metadata, complete, stopped_because)` as returned to Python.
+type LogTuple<'py> = (Bound<'py, PyDict>, Bound<'py, PyDict>, bool, Option<String>);
+
 /// Reads a recorder file. Returns `(channels, metadata, complete, stopped_because)` where
 /// `channels` maps each topic to a dict of numpy columns: `log_time_s`, `sequence`, then one
 /// array per field (shape (n,) for scalars, (n, k) for fixed arrays).
 #[pyfunction]
-fn _read_log<'py>(
-    py: Python<'py>,
-    path: PathBuf,
-) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>, bool, Option<String>)> {
+fn _read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<LogTuple<'py>> {
     let (log, cols) = py
         .detach(|| {
             let log = ankle_log::read(&path)?;

@@ -1,0 +1,247 @@
+//! The flight recorder in the daemon: the loop's [`CycleSink`] over `ankle_log`.
+//!
+//! Channels (one per record kind, schemas from the frames' own field tables so they cannot
+//! drift from the layout):
+//!
+//! | topic | schema | per |
+//! |---|---|---|
+//! | `/sensor` | `ankle_msgs/msg/SensorFrame` | cycle: the frame the controller used |
+//! | `/command` | `ankle_msgs/msg/CommandFrame` | cycle: what the loop published |
+//! | `/status` | `ankle_msgs/msg/StatusFrame` | cycle (gait state, torques, faults, loop figures, recorder drops) |
+//! | `/event` | `ankled/msg/Event` | event: parameter changes, gait-state, mode and fault changes, recording on/off |
+//!
+//! Every message's log time is the `t_ns` the controller was stepped with (CLOCK_MONOTONIC), so
+//! a replay steps with exactly the same times. The file's `session` metadata holds the merged
+//! configuration (`config_toml`), the software and protocol versions and the session details.
+//!
+//! On the loop thread the sink only compares the new status with the previous one (for the
+//! events) and pushes `Copy` records into the wait-free ring; nothing allocates or blocks.
+
+use crate::hook::{CycleRecord, CycleSink, EventRecord, event_kind};
+use ankle_log::{ChannelSpec, FieldSpec, Prim, RecorderConfig, RecorderHandle, RecorderStats};
+use ankle_msgs::{CommandFrame, Field, FieldKind, SensorFrame, StatusFrame, WireFrame};
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::sync::atomic::Ordering::Relaxed;
+
+/// Channel indices.
+pub const CH_SENSOR: usize = 0;
+pub const CH_COMMAND: usize = 1;
+pub const CH_STATUS: usize = 2;
+pub const CH_EVENT: usize = 3;
+
+/// What goes through the ring: one cycle or one event.
+#[derive(Debug, Clone, Copy)]
+pub enum LogRecord {
+    Cycle(CycleRecord),
+    Event(EventRecord),
+}
+
+/// The bytes of a plain-data `#[repr(C)]` value.
+fn bytes_of<T: Copy>(v: &T) -> &[u8] {
+    // SAFETY: callers pass frames whose fields cover them without padding (`ankle_msgs`
+    // asserts it for the wire frames; EventRecord is 80 bytes of 8 + 4 + 4 + 8 + 8 + 48).
+    unsafe { std::slice::from_raw_parts((v as *const T).cast::<u8>(), std::mem::size_of::<T>()) }
+}
+
+/// A wire frame from its recorded bytes (`None` if the size differs).
+pub fn frame_from_bytes<F: WireFrame>(b: &[u8]) -> Option<F> {
+    if b.len() != F::SIZE {
+        return None;
+    }
+    // SAFETY: F is `#[repr(C)]` with only numeric fields covering it without gaps
+    // (`WireFrame::FIELDS`), so every bit pattern is a valid F; read_unaligned needs no alignment.
+    Some(unsafe { std::ptr::read_unaligned(b.as_ptr().cast::<F>()) })
+}
+
+impl ankle_log::Record for LogRecord {
+    fn messages(&self, emit: &mut dyn FnMut(usize, u64, &[u8])) {
+        match self {
+            LogRecord::Cycle(c) => {
+                emit(CH_SENSOR, c.t_ns, bytes_of(&c.sensor));
+                emit(CH_COMMAND, c.t_ns, bytes_of(&c.command));
+                emit(CH_STATUS, c.t_ns, bytes_of(&c.status));
+            }
+            LogRecord::Event(e) => emit(CH_EVENT, e.t_ns, bytes_of(e)),
+        }
+    }
+}
+
+fn prim(k: FieldKind) -> Prim {
+    match k {
+        FieldKind::F64 => Prim::F64,
+        FieldKind::F32 => Prim::F32,
+        FieldKind::U64 => Prim::U64,
+        FieldKind::U32 => Prim::U32,
+        FieldKind::I64 => Prim::I64,
+        FieldKind::I32 => Prim::I32,
+    }
+}
+
+fn spec_of<F: WireFrame>(topic: &str) -> ChannelSpec {
+    ChannelSpec {
+        topic: topic.into(),
+        schema_name: format!("ankle_msgs/msg/{}", short(F::TYPE_NAME)),
+        fields: F::FIELDS.iter().map(field_spec).collect(),
+        record_size: F::SIZE,
+    }
+}
+
+fn short(type_name: &str) -> &str {
+    type_name.rsplit(['/', ':']).next().unwrap_or(type_name)
+}
+
+fn field_spec(f: &Field) -> FieldSpec {
+    FieldSpec { name: f.name.to_string(), prim: prim(f.kind), count: f.count, offset: f.offset }
+}
+
+/// The event channel's schema.
+pub fn event_spec() -> ChannelSpec {
+    let f = |name: &str, prim, count, offset| FieldSpec { name: name.into(), prim, count, offset };
+    ChannelSpec {
+        topic: "/event".into(),
+        schema_name: "ankled/msg/Event".into(),
+        fields: vec![
+            f("t_ns", Prim::U64, 1, 0),
+            f("kind", Prim::U32, 1, 8),
+            f("code", Prim::U32, 1, 12),
+            f("value", Prim::F64, 1, 16),
+            f("previous", Prim::F64, 1, 24),
+            f("name", Prim::U8, 48, 32),
+        ],
+        record_size: std::mem::size_of::<EventRecord>(),
+    }
+}
+
+/// The four channels, in index order.
+pub fn channels() -> Vec<ChannelSpec> {
+    vec![
+        spec_of::<SensorFrame>("/sensor"),
+        spec_of::<CommandFrame>("/command"),
+        spec_of::<StatusFrame>("/status"),
+        event_spec(),
+    ]
+}
+
+/// The session metadata written into every file.
+pub fn session_metadata(config_toml: &str, instance: &str) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("config_toml".into(), config_toml.to_string());
+    m.insert("software".into(), format!("ankled {}", env!("CARGO_PKG_VERSION")));
+    m.insert("protocol_version".into(), ankle_msgs::PROTOCOL_VERSION.to_string());
+    m.insert("instance".into(), instance.to_string());
+    m.insert("pid".into(), std::process::id().to_string());
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0);
+    m.insert("start_unix_s".into(), format!("{now:.3}"));
+    m.insert("start_monotonic_ns".into(), crate::rt::now_ns().to_string());
+    if let Ok(h) = std::fs::read_to_string("/proc/sys/kernel/hostname") {
+        m.insert("host".into(), h.trim().to_string());
+    }
+    m
+}
+
+/// The loop's recorder: pushes cycles and derived events into the ring.
+#[derive(Debug)]
+pub struct RecorderSink {
+    handle: RecorderHandle<LogRecord>,
+    last: Option<StatusFrame>,
+}
+
+impl RecorderSink {
+    /// Starts the writer thread; returns the sink for the loop and the thread to stop at exit.
+    pub fn start(
+        cfg: RecorderConfig,
+        metadata: BTreeMap<String, String>,
+    ) -> Result<(Self, ankle_log::RecorderThread), ankle_log::writer::RecorderError> {
+        let (handle, thread) = ankle_log::spawn::<LogRecord>(cfg, channels(), metadata)?;
+        Ok((Self { handle, last: None }, thread))
+    }
+
+    /// The shared counters.
+    pub fn stats(&self) -> &Arc<RecorderStats> {
+        self.handle.stats()
+    }
+
+    fn derived_events(&mut self, t: u64, s: &StatusFrame) {
+        let Some(p) = self.last else { return };
+        if p.gait_state != s.gait_state {
+            let e = EventRecord::new(
+                t,
+                event_kind::GAIT_STATE,
+                s.gait_state,
+                f64::from(s.gait_state),
+                f64::from(p.gait_state),
+                "gait_state",
+            );
+            self.handle.record(LogRecord::Event(e));
+        }
+        if p.latched_fault_bits != s.latched_fault_bits {
+            let e = EventRecord::new(
+                t,
+                event_kind::FAULT,
+                s.latched_fault_bits,
+                f64::from(s.latched_fault_bits),
+                f64::from(p.latched_fault_bits),
+                "latched_fault_bits",
+            );
+            self.handle.record(LogRecord::Event(e));
+        }
+        if p.mode != s.mode {
+            let e = EventRecord::new(
+                t,
+                event_kind::MODE,
+                s.mode,
+                f64::from(s.mode),
+                f64::from(p.mode),
+                "mode",
+            );
+            self.handle.record(LogRecord::Event(e));
+        }
+    }
+}
+
+impl CycleSink for RecorderSink {
+    fn push(&mut self, rec: &CycleRecord) -> bool {
+        self.derived_events(rec.t_ns, &rec.status);
+        self.last = Some(rec.status);
+        self.handle.record(LogRecord::Cycle(*rec))
+    }
+    fn event(&mut self, ev: &EventRecord) -> bool {
+        self.handle.record(LogRecord::Event(*ev))
+    }
+    fn dropped(&self) -> u64 {
+        self.handle.stats().dropped()
+    }
+}
+
+/// Recorder counters for the status frame and the log: (dropped, written).
+pub fn counters(stats: &RecorderStats) -> (u64, u64) {
+    (stats.dropped(), stats.written.load(Relaxed))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn channel_schemas_cover_each_frame_exactly() {
+        for c in channels() {
+            let lay = ankle_log::schema::CdrLayout::new(&c.schema_name, &c.fields, c.record_size)
+                .unwrap();
+            assert_eq!(lay.body_size, c.record_size, "{}", c.topic);
+        }
+        assert_eq!(std::mem::size_of::<EventRecord>(), 80);
+    }
+
+    #[test]
+    fn frames_round_trip_through_their_bytes() {
+        let mut s = SensorFrame { seq: 42, ..SensorFrame::default() };
+        s.ankle_angle_rad = -0.25;
+        let back: SensorFrame = frame_from_bytes(bytes_of(&s)).unwrap();
+        assert_eq!(bytes_of(&back), bytes_of(&s));
+        assert!(frame_from_bytes::<SensorFrame>(&[0u8; 3]).is_none());
+    }
+}

@@ -1,0 +1,264 @@
+//! Deterministic replay: the daemon's [`Controller`] run over a recorded file's sensor frames,
+//! off real time, with the recorded cycle times, re-applying the recorded parameter changes at the
+//! cycles they took effect.
+//!
+//! With the configuration stored in the file (`session.config_toml`) the commands must equal the
+//! recorded ones **bit for bit**: this is the regression test for every controller change. With a
+//! changed configuration, [`replay`] reports where and by how much the commands would have
+//! differed, field by field.
+//!
+//! Replay needs consecutive cycles: it stops at the first gap in the recorded status sequence
+//! (records dropped, or recording paused through the control plane) and says so.
+
+use crate::config::{Config, ConfigError};
+use crate::controller::{BuildError, Controller};
+use crate::hook::{EventRecord, event_kind};
+use crate::recorder::frame_from_bytes;
+use ankle_log::{ChannelLog, Log};
+use ankle_msgs::{CommandFrame, FieldKind, SensorFrame, StatusFrame, WireFrame};
+use std::fmt::Write as _;
+
+/// Why a replay could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    #[error("replay: the log has no `{0}` channel")]
+    MissingChannel(&'static str),
+    #[error("replay: the log has no `session.config_toml` metadata; pass a configuration")]
+    NoConfig,
+    #[error("replay: the recorded configuration is invalid: {0}")]
+    Config(#[from] ConfigError),
+    #[error("replay: cannot build the controller: {0}")]
+    Build(#[from] BuildError),
+    #[error(
+        "replay: `{topic}` message {index} is {got} bytes, the frame is {expected} (protocol mismatch?)"
+    )]
+    FrameSize { topic: &'static str, index: usize, got: usize, expected: usize },
+    #[error("replay: the log has {sensor} sensor but {command} command messages")]
+    Counts { sensor: usize, command: usize },
+    #[error(
+        "replay: parameter change `{name}` = {value} at t = {t_ns} ns could not be applied: {why}"
+    )]
+    Parameter { name: String, value: f64, t_ns: u64, why: String },
+}
+
+/// How one command field differed over the replay.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldDiff {
+    pub field: &'static str,
+    /// Cycles in which it differed.
+    pub cycles: usize,
+    /// First differing cycle (index in the replay).
+    pub first_cycle: usize,
+    /// Largest |replayed − recorded|.
+    pub max_abs: f64,
+}
+
+/// What a replay found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayReport {
+    /// Cycles replayed.
+    pub cycles: usize,
+    /// Cycles whose command differed in any bit.
+    pub mismatched_cycles: usize,
+    /// Per-field differences (only fields that differed).
+    pub fields: Vec<FieldDiff>,
+    /// Parameter changes re-applied.
+    pub parameters_applied: usize,
+    /// Why replay stopped before the end of the log, if it did.
+    pub stopped_early: Option<String>,
+}
+
+impl ReplayReport {
+    /// True when every replayed command equals the recorded one bit for bit.
+    pub fn bit_exact(&self) -> bool {
+        self.mismatched_cycles == 0
+    }
+
+    /// Human-readable report.
+    pub fn text(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "replayed {} cycles, {} parameter changes",
+            self.cycles, self.parameters_applied
+        );
+        if let Some(w) = &self.stopped_early {
+            let _ = writeln!(s, "stopped early: {w}");
+        }
+        if self.bit_exact() {
+            let _ = writeln!(s, "commands: bit-exact with the recording");
+        } else {
+            let _ = writeln!(
+                s,
+                "commands: {} of {} cycles differ",
+                self.mismatched_cycles, self.cycles
+            );
+            for f in &self.fields {
+                let _ = writeln!(
+                    s,
+                    "  {:<28} {:>8} cycles, first at cycle {:>7}, max |Δ| = {:.6e}",
+                    f.field, f.cycles, f.first_cycle, f.max_abs
+                );
+            }
+        }
+        s
+    }
+}
+
+/// The configuration stored in a log.
+pub fn recorded_config(log: &Log) -> Result<Config, ReplayError> {
+    let text = log
+        .metadata
+        .iter()
+        .find_map(|(n, m)| (n == "session").then(|| m.get("config_toml")).flatten())
+        .ok_or(ReplayError::NoConfig)?;
+    Ok(Config::from_toml_str(text)?)
+}
+
+fn frames<F: WireFrame>(c: &ChannelLog, topic: &'static str) -> Result<Vec<F>, ReplayError> {
+    (0..c.len())
+        .map(|i| {
+            frame_from_bytes::<F>(c.body(i)).ok_or(ReplayError::FrameSize {
+                topic,
+                index: i,
+                got: c.body_size,
+                expected: F::SIZE,
+            })
+        })
+        .collect()
+}
+
+fn events(log: &Log) -> Vec<EventRecord> {
+    let Some(c) = log.channel("/event") else { return Vec::new() };
+    (0..c.len())
+        .filter_map(|i| {
+            let b = c.body(i);
+            if b.len() != std::mem::size_of::<EventRecord>() {
+                return None;
+            }
+            // SAFETY: EventRecord is repr(C) plain numeric data, 80 bytes without padding.
+            Some(unsafe { std::ptr::read_unaligned(b.as_ptr().cast::<EventRecord>()) })
+        })
+        .collect()
+}
+
+/// How a replay re-applies a recorded parameter change to the controller.
+pub type ApplyParameter<'a> = dyn FnMut(&mut Controller, &EventRecord) -> Result<(), String> + 'a;
+
+/// Replays `log` with `cfg` (see the module docs). `apply` re-applies parameter events.
+pub fn replay(
+    log: &Log,
+    cfg: &Config,
+    apply: &mut ApplyParameter<'_>,
+) -> Result<ReplayReport, ReplayError> {
+    let sc = log.channel("/sensor").ok_or(ReplayError::MissingChannel("/sensor"))?;
+    let cc = log.channel("/command").ok_or(ReplayError::MissingChannel("/command"))?;
+    let stc = log.channel("/status").ok_or(ReplayError::MissingChannel("/status"))?;
+    let sensors: Vec<SensorFrame> = frames(sc, "/sensor")?;
+    let commands: Vec<CommandFrame> = frames(cc, "/command")?;
+    let statuses: Vec<StatusFrame> = frames(stc, "/status")?;
+    if sensors.len() != commands.len() || statuses.len() != commands.len() {
+        return Err(ReplayError::Counts { sensor: sensors.len(), command: commands.len() });
+    }
+    // Inputs to the controller that are not in the sensor frames: parameter changes and the
+    // loop's stop requests, each applied before the cycle at its time.
+    let params: Vec<EventRecord> = events(log)
+        .into_iter()
+        .filter(|e| {
+            matches!(
+                e.kind,
+                event_kind::PARAMETER | event_kind::STOP_REQUESTED | event_kind::FORCE_STOP
+            )
+        })
+        .collect();
+    let mut next_param = 0usize;
+    let mut ctl = Controller::new(cfg)?;
+    let mut rep = ReplayReport {
+        cycles: 0,
+        mismatched_cycles: 0,
+        fields: Vec::new(),
+        parameters_applied: 0,
+        stopped_early: None,
+    };
+    let mut diffs: Vec<Option<FieldDiff>> = vec![None; CommandFrame::FIELDS.len()];
+    let mut a = [0u8; CommandFrame::SIZE];
+    let mut b = [0u8; CommandFrame::SIZE];
+    for i in 0..sensors.len() {
+        if i > 0 && statuses[i].seq != statuses[i - 1].seq + 1 {
+            rep.stopped_early = Some(format!(
+                "gap in the recording after cycle {} (status seq {} → {})",
+                i - 1,
+                statuses[i - 1].seq,
+                statuses[i].seq
+            ));
+            break;
+        }
+        let t = sc.log_time_ns[i];
+        while next_param < params.len() && params[next_param].t_ns <= t {
+            let e = params[next_param];
+            next_param += 1;
+            match e.kind {
+                event_kind::STOP_REQUESTED => ctl.request_stop(e.t_ns),
+                event_kind::FORCE_STOP => ctl.force_stop(),
+                _ => {
+                    apply(&mut ctl, &e).map_err(|why| ReplayError::Parameter {
+                        name: e.name_str().to_string(),
+                        value: e.value,
+                        t_ns: e.t_ns,
+                        why,
+                    })?;
+                    rep.parameters_applied += 1;
+                }
+            }
+        }
+        let (cmd, _st) = ctl.step(t, &sensors[i]);
+        cmd.to_bytes(&mut a);
+        commands[i].to_bytes(&mut b);
+        rep.cycles += 1;
+        if a != b {
+            rep.mismatched_cycles += 1;
+            for (k, f) in CommandFrame::FIELDS.iter().enumerate() {
+                let n = f.kind.size() * f.count;
+                if a[f.offset..f.offset + n] == b[f.offset..f.offset + n] {
+                    continue;
+                }
+                let mut max_abs: f64 = 0.0;
+                for e in 0..f.count {
+                    let o = f.offset + e * f.kind.size();
+                    let d = (value(f.kind, &a, o) - value(f.kind, &b, o)).abs();
+                    max_abs = max_abs.max(if d.is_nan() { f64::INFINITY } else { d });
+                }
+                let d = diffs[k].get_or_insert(FieldDiff {
+                    field: f.name,
+                    cycles: 0,
+                    first_cycle: i,
+                    max_abs: 0.0,
+                });
+                d.cycles += 1;
+                d.max_abs = d.max_abs.max(max_abs);
+            }
+        }
+        if ctl.finished() {
+            break;
+        }
+    }
+    rep.fields = diffs.into_iter().flatten().collect();
+    Ok(rep)
+}
+
+fn value(kind: FieldKind, b: &[u8], o: usize) -> f64 {
+    let p = match kind {
+        FieldKind::F64 => ankle_log::Prim::F64,
+        FieldKind::F32 => ankle_log::Prim::F32,
+        FieldKind::U64 => ankle_log::Prim::U64,
+        FieldKind::U32 => ankle_log::Prim::U32,
+        FieldKind::I64 => ankle_log::Prim::I64,
+        FieldKind::I32 => ankle_log::Prim::I32,
+    };
+    p.read_f64(b, o)
+}
+
+/// A replay that refuses parameter changes (until the control plane's tunables are wired).
+pub fn no_parameters(_: &mut Controller, e: &EventRecord) -> Result<(), String> {
+    Err(format!("this build cannot re-apply `{}`", e.name_str()))
+}
