@@ -1,52 +1,310 @@
 //! `ankled`: the prosthesis controller daemon.
 //!
-//! Until the 1 kHz loop lands, the default command prints a design summary of the default
-//! reference gait for an 80 kg user at one stride per second.
+//! ```text
+//! ankled run   [--config FILE] [--instance NAME] [--max-cycles N]   # the service (systemd)
+//! ankled walk  [--config FILE] [--strides N] [--motor CHOICE]      # the main job: sim + daemon
+//! ankled check-config FILE                                         # validate, print nothing else
+//! ankled print-default-config                                      # the embedded default TOML
+//! ```
+//! Exit codes: 0 success, 2 bad configuration (nothing started), 1 any other failure.
 
-use ankle_core::GaitCycle;
+use ankled::config::{Config, DEFAULT_TOML, MOTOR_CHOICES};
+use ankled::controller::Controller;
+use ankled::daemon::{RunOptions, run};
+use ankled::walk::{WalkOptions, run_and_record, score};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
-fn summary() -> Result<(), ankle_core::GaitError> {
-    let g = GaitCycle::winter1991().scaled_to(80.0, 1.0)?.resampled(1000)?;
-    let torque = g.ankle_torque_nm();
-    let (i_min, t_min) = torque
-        .iter()
-        .enumerate()
-        .fold((0, f64::INFINITY), |(bi, bv), (i, &v)| if v < bv { (i, v) } else { (bi, bv) });
-    let power = g.ankle_power_w();
-    let p_max = power.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let th = g.ankle_angle_rad();
-    let rom = th.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-        - th.iter().copied().fold(f64::INFINITY, f64::min);
-    let w = g.ankle_work_j();
-    let k = g.knee_work_j();
-    println!(
-        "reference gait: {} (source stride {:.4} s)",
-        g.name(),
-        GaitCycle::winter1991().stride_s()
-    );
-    println!("user: {:.0} kg, stride {:.3} s, {} samples", 80.0, g.stride_s(), g.len());
-    println!(
-        "peak ankle plantarflexor torque: {:.1} N·m at {:.1} % of the stride",
-        t_min,
-        g.gait_pct()[i_min]
-    );
-    println!("peak ankle power: {:.1} W", p_max);
-    println!("ankle range of motion: {:.1} deg", rom.to_degrees());
-    println!(
-        "ankle work per stride: +{:.2} J, {:.2} J, net {:.2} J",
-        w.positive, w.negative, w.net
-    );
-    println!("knee work per stride: +{:.2} J, {:.2} J, net {:.2} J", k.positive, k.negative, k.net);
-    Ok(())
+#[derive(Debug, Parser)]
+#[command(name = "ankled", version, about = "1 kHz controller daemon of the ankle-knee prosthesis")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Cmd>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Cmd {
+    /// Run the controller (as the systemd service does).
+    Run {
+        /// Configuration file (TOML); the embedded default when absent.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Override `instance.name` (the iceoryx2 service prefix).
+        #[arg(long)]
+        instance: Option<String>,
+        /// Stop (with the fade-out) after this many cycles.
+        #[arg(long)]
+        max_cycles: Option<u64>,
+        /// Record every cycle (MCAP) into this folder (overrides `[recorder] dir` and enables it).
+        #[arg(long)]
+        record: Option<PathBuf>,
+    },
+    /// The main job: start the simulated prosthesis and the daemon as two processes, walk, score.
+    Walk {
+        /// Configuration file for both; the embedded default when absent.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Strides to walk (after one warm-up stride).
+        #[arg(long, default_value_t = 10)]
+        strides: u64,
+        /// Motor/gearbox choice (Flynn Fig. 6): re30_86, ec4pole30_86, ec4pole30_14.
+        #[arg(long)]
+        motor: Option<String>,
+        /// Extra argument for ankle-sim, e.g. `--sim-arg=--inject --sim-arg=nan@3`.
+        #[arg(long, allow_hyphen_values = true)]
+        sim_arg: Vec<String>,
+    },
+    /// Validate a configuration file.
+    CheckConfig { file: PathBuf },
+    /// Print the embedded default configuration.
+    PrintDefaultConfig,
+    /// Flight-recorder files: summary, recover, export.
+    Log {
+        #[command(subcommand)]
+        action: LogCmd,
+    },
+    /// Run the controller over a recorded file's sensor frames and compare the commands.
+    Replay {
+        /// The recorded file.
+        file: PathBuf,
+        /// A changed configuration: report where it would have commanded differently (default:
+        /// the configuration stored in the file, which must reproduce the commands bit for bit).
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum LogCmd {
+    /// Duration, messages per channel, drops, faults, overruns.
+    Summary { file: PathBuf },
+    /// Turn a file whose writer was killed into a complete, indexed file of every whole chunk.
+    Recover { input: PathBuf, output: PathBuf },
+    /// Export one channel (e.g. /status) as CSV.
+    Export {
+        file: PathBuf,
+        /// Channel topic: /sensor, /command, /status or /event.
+        #[arg(long, default_value = "/status")]
+        topic: String,
+        /// Output CSV path.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn bad_config(e: impl std::fmt::Display) -> ExitCode {
+    eprintln!("ankled: configuration rejected: {e}");
+    ExitCode::from(2)
 }
 
 fn main() -> ExitCode {
-    match summary() {
+    let cli = Cli::parse();
+    match cli.command.unwrap_or(Cmd::Walk {
+        config: None,
+        strides: 10,
+        motor: None,
+        sim_arg: vec![],
+    }) {
+        Cmd::Run { config, instance, max_cycles, record } => {
+            let cfg = match ankled::load_config(config.as_deref(), instance.as_deref()) {
+                Ok(c) => c,
+                Err(e) => return bad_config(e),
+            };
+            let ctl = match Controller::new(&cfg) {
+                Ok(c) => c,
+                Err(e) => return bad_config(e),
+            };
+            let (sink, writer) = if record.is_some() || cfg.recorder.enabled {
+                let text = config.as_deref().map(std::fs::read_to_string).transpose();
+                let merged = match text.map_err(|e| e.to_string()).and_then(|t| {
+                    Config::merged_toml(t.as_deref().unwrap_or("")).map_err(|e| e.to_string())
+                }) {
+                    Ok(m) => m,
+                    Err(e) => return bad_config(e),
+                };
+                let mut rc = cfg.recorder.to_recorder_config(record.as_deref());
+                // A restart must never overwrite an earlier run's files.
+                let start_s = std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.as_secs());
+                rc.prefix = format!("{}-{start_s}", rc.prefix);
+                let md = ankled::recorder::session_metadata(&merged, &cfg.instance.name);
+                match ankled::recorder::RecorderSink::start(rc, md) {
+                    Ok((s, w)) => (Some(Box::new(s) as Box<dyn ankled::hook::CycleSink>), Some(w)),
+                    Err(e) => {
+                        eprintln!("ankled: recorder: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                }
+            } else {
+                (None, None)
+            };
+            match run(cfg, ctl, RunOptions { max_cycles, recorder: sink }) {
+                Ok(r) => {
+                    eprintln!(
+                        "ankled: stopped after {} cycles; lateness {}; compute {}; overruns {}; recorder dropped {}",
+                        r.cycles, r.lateness, r.compute, r.overruns, r.recorder_dropped
+                    );
+                    if let Some(w) = writer {
+                        match w.stop() {
+                            Ok(files) => {
+                                for f in files {
+                                    eprintln!("ankled: recorded {}", f.display());
+                                }
+                            }
+                            Err(e) => {
+                                eprintln!("ankled: recorder: {e}");
+                                return ExitCode::FAILURE;
+                            }
+                        }
+                    }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("ankled: {e:#}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Cmd::Walk { config, strides, motor, sim_arg } => {
+            let mut cfg = match ankled::load_config(config.as_deref(), None) {
+                Ok(c) => c,
+                Err(e) => return bad_config(e),
+            };
+            let mut config_path = config;
+            if let Some(m) = motor {
+                if !MOTOR_CHOICES.contains(&m.as_str()) {
+                    return bad_config(format!("--motor {m:?}: expected one of {MOTOR_CHOICES:?}"));
+                }
+                // Both processes must see the same motor: write a derived config file.
+                let text = match &config_path {
+                    Some(p) => std::fs::read_to_string(p).unwrap_or_default(),
+                    None => String::new(),
+                };
+                let derived = format!("{}\n", override_motor(&text, &m));
+                let path =
+                    std::env::temp_dir().join(format!("ankled-walk-{}.toml", std::process::id()));
+                if let Err(e) = std::fs::write(&path, derived) {
+                    eprintln!("ankled: cannot write {}: {e}", path.display());
+                    return ExitCode::FAILURE;
+                }
+                cfg.motor.choice = m;
+                config_path = Some(path);
+            }
+            cfg.instance.name = format!("walk{}", std::process::id());
+            let (ankled_bin, sim_bin) = match WalkOptions::sibling_binaries() {
+                Ok(b) => b,
+                Err(e) => {
+                    eprintln!("ankled: cannot locate the binaries: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            let timeout = Duration::from_secs_f64(30.0 + 3.0 * strides as f64 * cfg.sim.stride_s);
+            let opts = WalkOptions {
+                ankled: ankled_bin,
+                sim: sim_bin,
+                config_path,
+                config: cfg.clone(),
+                strides,
+                sim_args: sim_arg,
+                timeout,
+            };
+            match run_and_record(&opts) {
+                Ok(rec) => {
+                    println!("{}", score(&rec, &cfg));
+                    if rec.daemon_exit == Some(0) { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+                }
+                Err(e) => {
+                    eprintln!("ankled walk: {e:#}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Cmd::CheckConfig { file } => match Config::from_file(&file)
+            .map_err(|e| e.to_string())
+            .and_then(|c| Controller::new(&c).map(|_| ()).map_err(|e| e.to_string()))
+        {
+            Ok(()) => {
+                println!("{}: ok", file.display());
+                ExitCode::SUCCESS
+            }
+            Err(e) => bad_config(e),
+        },
+        Cmd::PrintDefaultConfig => {
+            print!("{DEFAULT_TOML}");
+            ExitCode::SUCCESS
+        }
+        Cmd::Log { action } => log_cmd(action),
+        Cmd::Replay { file, config } => replay_cmd(&file, config.as_deref()),
+    }
+}
+
+fn log_cmd(action: LogCmd) -> ExitCode {
+    let result = match action {
+        LogCmd::Summary { file } => ankle_log::read(&file).map(|l| {
+            print!("{}", ankle_log::summary(&l, &file.display().to_string()));
+        }),
+        LogCmd::Recover { input, output } => ankle_log::recover(&input, &output).map(|r| {
+            println!(
+                "{}: {} messages on {} channels written to {}{}",
+                input.display(),
+                r.messages,
+                r.channels,
+                output.display(),
+                if r.was_complete { " (the input was already complete)" } else { "" }
+            );
+        }),
+        LogCmd::Export { file, topic, out } => ankle_log::read(&file).and_then(|l| {
+            ankle_log::export_csv(&l, &file.display().to_string(), &topic, &out)
+                .map(|n| println!("{n} rows of {topic} written to {}", out.display()))
+        }),
+    };
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("ankled: {e}");
+            eprintln!("ankled log: {e}");
             ExitCode::FAILURE
         }
     }
+}
+
+fn replay_cmd(file: &std::path::Path, config: Option<&std::path::Path>) -> ExitCode {
+    let run = || -> anyhow::Result<ankled::replay::ReplayReport> {
+        let log = ankle_log::read(file)?;
+        let cfg = match config {
+            Some(p) => Config::from_file(p)?,
+            None => ankled::replay::recorded_config(&log)?,
+        };
+        Ok(ankled::replay::replay(&log, &cfg, &mut ankled::replay::no_parameters)?)
+    };
+    match run() {
+        Ok(r) => {
+            print!("{}", r.text());
+            // Against the recorded config the commands must be bit-exact.
+            if config.is_none() && !r.bit_exact() { ExitCode::FAILURE } else { ExitCode::SUCCESS }
+        }
+        Err(e) => {
+            eprintln!("ankled replay: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// `text` with `[motor] choice` set to `m` (and the safety current limit sized for its driver).
+fn override_motor(text: &str, m: &str) -> String {
+    let mut table: toml::Table = text.parse().unwrap_or_default();
+    let motor = table.entry("motor").or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    if let toml::Value::Table(t) = motor {
+        t.insert("choice".into(), toml::Value::String(m.into()));
+    }
+    // The current check must sit above this motor's driver limit (the 200 W options draw up to
+    // ≈ 90 A), unless the file sets its own.
+    let safety = table.entry("safety").or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    if let toml::Value::Table(t) = safety {
+        let limit = 1.2 * ankled::sim::motor_spec(m).current_max_a;
+        t.entry("motor_current_max_a").or_insert(toml::Value::Float(limit));
+    }
+    toml::to_string(&table).unwrap_or_default()
 }
