@@ -89,7 +89,7 @@ impl RecorderSection {
         c.chunk_bytes = u64::from(self.chunk_kib) * 1024;
         c.flush_interval = std::time::Duration::from_secs_f64(self.flush_ms * 1e-3);
         c.queue_capacity = self.queue_records as usize;
-        c.rotate_bytes = (self.rotate_mib > 0.0).then(|| (self.rotate_mib * 1048576.0) as u64);
+        c.rotate_bytes = (self.rotate_mib > 0.0).then_some((self.rotate_mib * 1048576.0) as u64);
         c.rotate_after = (self.rotate_minutes > 0.0)
             .then(|| std::time::Duration::from_secs_f64(self.rotate_minutes * 60.0));
         c.compression = match self.compression.as_str() {

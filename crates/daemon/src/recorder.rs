@@ -30,7 +30,9 @@ pub const CH_COMMAND: usize = 1;
 pub const CH_STATUS: usize = 2;
 pub const CH_EVENT: usize = 3;
 
-/// What goes through the ring: one cycle or one event.
+/// What goes through the ring: one cycle or one event. The ring's slots are fixed-size, so an
+/// event takes a cycle's room; boxing the cycle would allocate on the loop thread.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy)]
 pub enum LogRecord {
     Cycle(CycleRecord),
