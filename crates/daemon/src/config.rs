@@ -122,7 +122,7 @@ pub struct MaccepaConfig {
 pub struct ParallelSpring {
     /// Whether the configured prosthesis has one.
     pub enabled: bool,
-    /// Polynomial coefficients k₁..kₙ of T_p = −Σ kᵢ θⁱ; N·m/radⁱ (Realmuto Eq. 4, 17).
+    /// Polynomial coefficients k₀..kₙ of T_p = −Σ kᵢ θⁱ; N·m/radⁱ (Realmuto Eq. 4, 17).
     pub coefficients_nm: Vec<f64>,
 }
 

@@ -16,8 +16,8 @@
 //!    user's mass (N·m), `f` the configured fraction, `s` the fade factor (1, or falling to 0
 //!    after SIGTERM). The actuator supplies `τ_a = τ_d − τ_ET − τ_p`, where `τ_ET` is the ET
 //!    cable's ankle torque (knee-core [`EtCable::state`], from the measured lock state and the
-//!    angles at engagement; ≤ 0) and `τ_p = −Σ kᵢ θⁱ` a parallel spring's (Realmuto Eq. 4) where
-//!    configured. `|τ_a|` is limited to `limits.torque_max_nm`.
+//!    angles at engagement; ≤ 0) and `τ_p = −Σᵢ₌₀ⁿ kᵢ θⁱ` a parallel spring's (Realmuto Eq. 4,
+//!    ankle-core [`ParallelSpring::torque_nm`]) where configured. `|τ_a|` is limited to `limits.torque_max_nm`.
 //! 5. **MACCEPA inverse** (ankle-core [`MaccepaAt::inverse`]): `α* = T⁻¹(τ_a, P)` on the rising
 //!    branch (Flynn Eqs 1–3). Beyond the reach, `α*` is clipped to `±α*_peak` and flagged; past
 //!    `safety.unreachable_cycles` consecutive cycles that is an **unreachable torque** fault.
@@ -43,6 +43,7 @@ use crate::config::{Config, ConfigError};
 use crate::safety::Supervisor;
 use ankle_core::GaitCycle;
 use ankle_core::maccepa::{Maccepa, MaccepaAt, MaccepaParams};
+use ankle_core::spring::ParallelSpring;
 use ankle_msgs::{CommandFrame, SensorFrame, StatusFrame, fault, gait_state, lock, mode};
 use knee_core::springs::EtCable;
 use knee_core::{
@@ -63,6 +64,8 @@ pub enum BuildError {
     GaitMachine(String),
     #[error("config section `[energy_transfer]`: {0}")]
     EnergyTransfer(String),
+    #[error("config key `parallel_spring.coefficients_nm`: {0}")]
+    ParallelSpring(String),
 }
 
 /// Loads a reference stride by name (`winter1991`, `winter2009`) or CSV path.
@@ -280,8 +283,7 @@ struct Params {
     safe_wa: u32,
     safe_et: u32,
     fade_ns: u64,
-    parallel: [f64; 8],
-    parallel_n: usize,
+    parallel: Option<ParallelSpring>,
 }
 
 /// The controller (module docs).
@@ -320,14 +322,14 @@ impl Controller {
         let et = et_cable_from(cfg)?;
         let gait = GaitStateMachine::new(gait_config_from(cfg))
             .map_err(|e| BuildError::GaitMachine(e.to_string()))?;
-        let mut parallel = [0.0; 8];
-        let mut parallel_n = 0;
-        if cfg.parallel_spring.enabled {
-            for (i, &k) in cfg.parallel_spring.coefficients_nm.iter().enumerate() {
-                parallel[i] = k;
-            }
-            parallel_n = cfg.parallel_spring.coefficients_nm.len();
-        }
+        let parallel = if cfg.parallel_spring.enabled {
+            Some(
+                ParallelSpring::new(&cfg.parallel_spring.coefficients_nm)
+                    .map_err(|e| BuildError::ParallelSpring(e.to_string()))?,
+            )
+        } else {
+            None
+        };
         let lock_of = |s: &str| if s == "locked" { lock::LOCKED } else { lock::UNLOCKED };
         let u = &cfg.user;
         Ok(Self {
@@ -345,7 +347,6 @@ impl Controller {
                 safe_et: lock_of(&cfg.safety.safe_et_lock),
                 fade_ns: (cfg.safety.fade_out_ms * 1e6) as u64,
                 parallel,
-                parallel_n,
             },
             reference,
             actuator,
@@ -575,15 +576,9 @@ impl Controller {
         if t.is_finite() { t } else { 0.0 }
     }
 
-    /// Parallel spring torque `T_p = −Σ kᵢ θⁱ` (Realmuto Eq. 4), N·m.
+    /// Parallel spring torque `T_p = −Σ kᵢ θⁱ` (Realmuto Eq. 4, ankle-core), N·m.
     fn parallel_torque(&self, theta: f64) -> f64 {
-        let mut acc = 0.0;
-        let mut pow = theta;
-        for &k in &self.p.parallel[..self.p.parallel_n] {
-            acc += k * pow;
-            pow *= theta;
-        }
-        -acc
+        self.p.parallel.map_or(0.0, |sp| sp.torque_nm(theta))
     }
 
     /// Load-cell torque (module docs).

@@ -357,3 +357,35 @@ fn a_nan_frame_never_puts_a_nan_into_a_command_or_status() {
         }
     }
 }
+
+#[test]
+fn with_a_parallel_spring_the_actuator_supplies_the_desired_torque_less_the_springs() {
+    // Realmuto Eq. 17's spring (85 kg) on an 85 kg user; no ET cable, so τ_a = τ_d − T_p(θ).
+    let cfg = cfg_with(
+        "[user]\nmass_kg = 85.0\n[parallel_spring]\nenabled = true\ncoefficients_nm = [41.0, 301.0, 617.0, 439.0]\n[energy_transfer]\nenabled = false\n",
+    );
+    let spring = ankle_core::spring::ParallelSpring::new(&[41.0, 301.0, 617.0, 439.0]).unwrap();
+    let mut ctl = Controller::new(&cfg).unwrap();
+    let mut sim = Simulator::new(&cfg).unwrap();
+    let mut checked = 0;
+    for k in 1..=4000u64 {
+        let t = k * 1_000_000;
+        let out = sim.step(t);
+        let (cmd, st) = ctl.step(t, &out.sensor);
+        sim.command(&cmd);
+        let expect = st.desired_torque_nm - spring.torque_nm(out.sensor.ankle_angle_rad);
+        // (where the demand is not clipped to limits.torque_max_nm)
+        if st.mode == mode::RUNNING
+            && st.desired_torque_nm != 0.0
+            && expect.abs() < cfg.limits.torque_max_nm
+        {
+            assert!(
+                (st.actuator_torque_nm - expect).abs() < 1e-9,
+                "cycle {k}: {} vs {expect}",
+                st.actuator_torque_nm
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 500, "{checked} cycles checked");
+}
