@@ -173,12 +173,15 @@ fn override_motor(text: &str, m: &str) -> String {
     if let toml::Value::Table(t) = motor {
         t.insert("choice".into(), toml::Value::String(m.into()));
     }
-    // The current check must sit above this motor's driver limit (the 200 W options draw up to
-    // ≈ 90 A), unless the file sets its own.
-    let safety = table.entry("safety").or_insert_with(|| toml::Value::Table(toml::Table::new()));
-    if let toml::Value::Table(t) = safety {
-        let limit = 1.2 * ankled::sim::motor_spec(m).current_max_a;
-        t.entry("motor_current_max_a").or_insert(toml::Value::Float(limit));
+    // The velocity and current limits must fit this motor (unless the file sets its own).
+    let limits: toml::Table = ankled::sim::motor_limits_toml(m).parse().unwrap_or_default();
+    for (section, keys) in limits {
+        let entry = table.entry(section).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if let (toml::Value::Table(t), toml::Value::Table(k)) = (entry, keys) {
+            for (key, v) in k {
+                t.entry(key).or_insert(v);
+            }
+        }
     }
     toml::to_string(&table).unwrap_or_default()
 }

@@ -47,6 +47,26 @@ pub struct MotorSpec {
     pub efficiency: f64,
 }
 
+impl MotorSpec {
+    /// No-load speed `V_s / k_e`, rad/s at the shaft.
+    pub fn no_load_speed_rad_s(&self) -> f64 {
+        self.supply_v / self.torque_constant_nm_per_a
+    }
+}
+
+/// Config overrides that size the command and check limits for a `[motor] choice`: the velocity
+/// command up to 95 % of the no-load speed, the velocity check at 120 % of it, the current check at
+/// 120 % of the driver's limit. (The default file's values are the RE30's.)
+pub fn motor_limits_toml(choice: &str) -> String {
+    let m = motor_spec(choice);
+    format!(
+        "[limits]\nmotor_velocity_max_rad_s = {:.1}\n[safety]\nmotor_velocity_max_rad_s = {:.1}\nmotor_current_max_a = {:.1}\n",
+        0.95 * m.no_load_speed_rad_s(),
+        1.2 * m.no_load_speed_rad_s(),
+        1.2 * m.current_max_a
+    )
+}
+
 /// The motor of a `[motor] choice` (Flynn §2.1.1 and Fig. 6).
 pub fn motor_spec(choice: &str) -> MotorSpec {
     match choice {

@@ -268,7 +268,8 @@ fn torque_tracking_error_of_an_unsaturated_motor_is_within_the_lag_bound() {
 fn the_slow_motor_tracks_worse_than_the_fast_one_as_in_fig_6() {
     let err = |motor: &str| {
         let cfg = cfg_with(&format!(
-            "[motor]\nchoice = \"{motor}\"\n[safety]\nmotor_current_max_a = 150.0\n[sim]\nstride_jitter = 0.0\n"
+            "[motor]\nchoice = \"{motor}\"\n{}[sim]\nstride_jitter = 0.0\n",
+            ankled::sim::motor_limits_toml(motor)
         ));
         let r = run(&cfg, 8.0);
         let s0 = scoring_start(&r);
