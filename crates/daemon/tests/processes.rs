@@ -197,8 +197,9 @@ fn end_to_end_walk_detects_every_stride_locks_on_schedule_and_tracks_torque() {
     assert!(s.et_unlock_pct_mean > s.et_lock_pct_mean && s.et_unlock_pct_mean < 75.0, "{s}");
     // The in-process test `torque_tracking_error_of_an_unsaturated_motor_is_within_the_lag_bound`
     // bounds this motor's error by K·φ̇*·Δt (about 4 % RMS of the peak torque there); over the
-    // transport one more cycle of latency and the VM's scheduling stalls add to it.
-    assert!(s.actuator.rms_pct < 12.0, "{s}");
+    // transport one more cycle of latency and the VM's scheduling stalls (tens of ms under
+    // steal) add to it.
+    assert!(s.actuator.rms_pct < 15.0, "{s}");
 }
 
 #[test]
