@@ -55,6 +55,9 @@ enum Cmd {
         /// Extra argument for ankle-sim, e.g. `--sim-arg=--inject --sim-arg=nan@3`.
         #[arg(long, allow_hyphen_values = true)]
         sim_arg: Vec<String>,
+        /// Record the daemon's cycles (MCAP) into this folder.
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
     /// Validate a configuration file.
     CheckConfig { file: PathBuf },
@@ -106,6 +109,7 @@ fn main() -> ExitCode {
         strides: 10,
         motor: None,
         sim_arg: vec![],
+        record: None,
     }) {
         Cmd::Run { config, instance, max_cycles, record } => {
             let cfg = match ankled::load_config(config.as_deref(), instance.as_deref()) {
@@ -168,7 +172,7 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Cmd::Walk { config, strides, motor, sim_arg } => {
+        Cmd::Walk { config, strides, motor, sim_arg, record } => {
             let mut cfg = match ankled::load_config(config.as_deref(), None) {
                 Ok(c) => c,
                 Err(e) => return bad_config(e),
@@ -191,6 +195,29 @@ fn main() -> ExitCode {
                     return ExitCode::FAILURE;
                 }
                 cfg.motor.choice = m;
+                config_path = Some(path);
+            }
+            if let Some(dir) = record {
+                // The daemon child records: a derived config with `[recorder]` enabled.
+                let text = match &config_path {
+                    Some(p) => std::fs::read_to_string(p).unwrap_or_default(),
+                    None => String::new(),
+                };
+                let mut table: toml::Table = text.parse().unwrap_or_default();
+                let r = table
+                    .entry("recorder")
+                    .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+                if let toml::Value::Table(t) = r {
+                    t.insert("enabled".into(), toml::Value::Boolean(true));
+                    t.insert("dir".into(), toml::Value::String(dir.display().to_string()));
+                }
+                let path = std::env::temp_dir()
+                    .join(format!("ankled-walk-rec-{}.toml", std::process::id()));
+                if let Err(e) = std::fs::write(&path, toml::to_string(&table).unwrap_or_default()) {
+                    eprintln!("ankled: cannot write {}: {e}", path.display());
+                    return ExitCode::FAILURE;
+                }
+                cfg.recorder.enabled = true;
                 config_path = Some(path);
             }
             cfg.instance.name = format!("walk{}", std::process::id());
