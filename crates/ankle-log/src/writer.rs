@@ -83,6 +83,11 @@ pub struct RecorderConfig {
     pub retry_interval: Duration,
     /// Chunk compression (default zstd, single-threaded).
     pub compression: Compress,
+    /// SCHED_FIFO priority for the writer thread (default none = SCHED_OTHER). A low real-time
+    /// priority, below the control loop's, keeps ordinary processes from starving the writer
+    /// (which would stretch the loss on a crash past `flush_interval`). Refusal is counted in
+    /// [`RecorderStats::no_priority`], not an error.
+    pub fifo_priority: Option<i32>,
 }
 
 impl RecorderConfig {
@@ -99,6 +104,7 @@ impl RecorderConfig {
             rotate_after: None,
             retry_interval: Duration::from_secs(1),
             compression: Compress::Zstd,
+            fifo_priority: None,
         }
     }
 }
@@ -120,6 +126,8 @@ pub struct RecorderStats {
     pub files: AtomicU64,
     /// True while the writer has a healthy file.
     pub healthy: AtomicBool,
+    /// True when the requested SCHED_FIFO priority was refused.
+    pub no_priority: AtomicBool,
 }
 
 impl RecorderStats {
@@ -325,12 +333,23 @@ pub fn spawn<R: Record>(
     ))
 }
 
+fn set_fifo(priority: i32) -> bool {
+    let p = libc::sched_param { sched_priority: priority };
+    // SAFETY: plain syscall wrapper on the calling thread with a valid sched_param.
+    unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &p) == 0 }
+}
+
 fn run<R: Record>(
     mut st: WriterState,
     first: Open,
     mut rx: Consumer<R>,
     stop: Arc<AtomicBool>,
 ) -> Result<Vec<PathBuf>, RecorderError> {
+    if let Some(p) = st.cfg.fifo_priority
+        && !set_fifo(p)
+    {
+        st.stats.no_priority.store(true, Ordering::Relaxed);
+    }
     let mut cur = Some(first);
     let mut buf = Vec::with_capacity(8192);
     let mut last_flush = Instant::now();

@@ -68,7 +68,7 @@ pub struct RecorderSection {
     pub prefix: String,
     /// Uncompressed chunk size, KiB (default 256).
     pub chunk_kib: u32,
-    /// Longest time between chunk flushes, ms (default 50): bounds the loss on SIGKILL.
+    /// Longest time between chunk flushes, ms (default 25): bounds the loss on SIGKILL.
     pub flush_ms: f64,
     /// Ring capacity, records (one per cycle; default 8192 = 8 s at 1 kHz).
     pub queue_records: u32,
@@ -78,6 +78,9 @@ pub struct RecorderSection {
     pub rotate_minutes: f64,
     /// `"zstd"`, `"lz4"` or `"none"` (default zstd).
     pub compression: String,
+    /// SCHED_FIFO priority of the writer thread, below the loop's and the driver's (default 20;
+    /// 0 = SCHED_OTHER). Refusal is a warning.
+    pub sched_fifo_priority: i32,
 }
 
 impl RecorderSection {
@@ -92,6 +95,7 @@ impl RecorderSection {
         c.rotate_bytes = (self.rotate_mib > 0.0).then_some((self.rotate_mib * 1048576.0) as u64);
         c.rotate_after = (self.rotate_minutes > 0.0)
             .then(|| std::time::Duration::from_secs_f64(self.rotate_minutes * 60.0));
+        c.fifo_priority = (self.sched_fifo_priority > 0).then_some(self.sched_fifo_priority);
         c.compression = match self.compression.as_str() {
             "none" => ankle_log::Compress::None,
             "lz4" => ankle_log::Compress::Lz4,
@@ -398,6 +402,13 @@ impl Config {
             4.0,
             65536.0,
             "must be in [4, 65536] KiB",
+        )?;
+        range(
+            "recorder.sched_fifo_priority",
+            f64::from(r.sched_fifo_priority),
+            0.0,
+            99.0,
+            "must be in [0, 99]",
         )?;
         range("recorder.flush_ms", r.flush_ms, 5.0, 1000.0, "must be in [5, 1000] ms")?;
         range(

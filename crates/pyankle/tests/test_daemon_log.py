@@ -46,7 +46,7 @@ def walk(bins: tuple[pathlib.Path, pathlib.Path], out: pathlib.Path, name: str, 
     inst = f"py{os.getpid()}_{name}"
     out.mkdir(parents=True, exist_ok=True)
     d = subprocess.Popen([ankled, "run", "--instance", inst, "--record", out],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(0.3)
     s = subprocess.Popen([sim, "--instance", inst, "--strides", str(strides)],
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
