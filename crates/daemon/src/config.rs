@@ -52,6 +52,28 @@ pub struct Config {
     pub limits: Limits,
     pub safety: Safety,
     pub sim: Sim,
+    pub control: ControlConfig,
+}
+
+/// `[control]`: the live-tuning control plane (`crate::control`), a Unix socket served off the
+/// control thread. Frozen while running.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ControlConfig {
+    /// Serve the control plane.
+    pub enabled: bool,
+    /// Socket path; `{instance}` is replaced by `instance.name`.
+    pub socket_path: String,
+    /// Group whose members may connect (socket mode 0660, chowned to it); `""` = none (then only
+    /// root and the daemon's own user).
+    pub group: String,
+}
+
+impl ControlConfig {
+    /// The socket path with `{instance}` substituted.
+    pub fn socket_path_for(&self, instance: &str) -> std::path::PathBuf {
+        self.socket_path.replace("{instance}", instance).into()
+    }
 }
 
 /// `[instance]`: naming of the shared-memory services.
@@ -606,6 +628,26 @@ impl Config {
         )?;
         range("sim.insole_noise_n", sim.insole_noise_n, 0.0, 100.0, "must be in [0, 100] N")?;
         range("sim.angle_noise_deg", sim.angle_noise_deg, 0.0, 10.0, "must be in [0, 10] deg")?;
+        let c = &self.control;
+        // sockaddr_un.sun_path holds 108 bytes with the NUL; leave room for the instance name.
+        let path = c.socket_path_for(&self.instance.name);
+        let len = path.as_os_str().len();
+        if c.enabled && (len == 0 || len > 107 || !path.is_absolute()) {
+            return Err(ConfigError::Range {
+                key: "control.socket_path",
+                value: format!("{:?}", c.socket_path),
+                limit: "an absolute path of 1..=107 bytes (after {instance} substitution)",
+            });
+        }
+        if !c.group.chars().all(|ch| ch.is_ascii_alphanumeric() || "_-.".contains(ch))
+            || c.group.len() > 32
+        {
+            return Err(ConfigError::Range {
+                key: "control.group",
+                value: format!("{:?}", c.group),
+                limit: "\"\" or a group name of up to 32 characters of [A-Za-z0-9_.-]",
+            });
+        }
         Ok(())
     }
 

@@ -282,6 +282,9 @@ struct Params {
     fade_ns: u64,
     parallel: [f64; 8],
     parallel_n: usize,
+    /// Reference scaling by a live `user.mass_kg`: `m_now / m_config` (1 until tuned).
+    mass_ratio: f64,
+    mass_config_kg: f64,
 }
 
 /// The controller (module docs).
@@ -304,6 +307,19 @@ pub struct Controller {
     finished: bool,
     channels_p: Channels,
     channels_s: Channels,
+    /// Each tunable's value in force, in its configuration unit (`crate::tunables`).
+    tuned: [f64; crate::tunables::COUNT],
+}
+
+/// Why the controller refused a tunable (all `Copy`: built on the control thread).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum ApplyError {
+    #[error("tunable `{key}` = {value}: not a finite number")]
+    NotFinite { key: &'static str, value: f64 },
+    #[error("tunable `{key}`: {source}")]
+    Gait { key: &'static str, source: knee_core::state_machine::TunablesError },
+    #[error("tunable `{key}`: {source}")]
+    Pretension { key: &'static str, source: ankle_core::maccepa::PretensionError },
 }
 
 impl Controller {
@@ -346,6 +362,8 @@ impl Controller {
                 fade_ns: (cfg.safety.fade_out_ms * 1e6) as u64,
                 parallel,
                 parallel_n,
+                mass_ratio: 1.0,
+                mass_config_kg: cfg.user.mass_kg,
             },
             reference,
             actuator,
@@ -368,7 +386,63 @@ impl Controller {
             finished: false,
             channels_p: [0.0; knee_core::CHANNELS],
             channels_s: [0.0; knee_core::CHANNELS],
+            tuned: crate::tunables::ALL.map(|t| t.get(cfg)),
         })
+    }
+
+    /// Applies a tunable (value in its configuration unit, see [`crate::tunables`]) from the next
+    /// [`Self::step`]; returns the previous value. The caller validates first
+    /// ([`crate::tunables::validate`]); the cores' own checks run again here and a refusal changes
+    /// nothing. Allocation-free and bounded (the pretension change re-finds the MACCEPA's torque
+    /// peak: one bounded Brent search).
+    pub fn apply_tunable(
+        &mut self,
+        t: crate::tunables::Tunable,
+        value: f64,
+    ) -> Result<f64, ApplyError> {
+        use crate::tunables::Tunable as T;
+        let key = t.key();
+        if !value.is_finite() {
+            return Err(ApplyError::NotFinite { key, value });
+        }
+        let mut g = self.gait.tunables();
+        match t {
+            T::ContactOnN => g.contact.on_n = value,
+            T::ContactOffN => g.contact.off_n = value,
+            T::ContactDebounceMs => g.contact.debounce_s = value * 1e-3,
+            T::CopThresholdMm => g.cop_threshold_m = value * 1e-3,
+            T::EtReleaseKneeDeg => g.et_release_knee_rad = value.to_radians(),
+            T::DropoutGraceMs => g.dropout_grace_s = value * 1e-3,
+            T::PidKp => self.pid.kp = value,
+            T::PidKi => self.pid.ki = value,
+            T::PidKd => self.pid.kd = value,
+            T::TorqueFraction => self.p.torque_fraction = value,
+            T::MassKg => self.p.mass_ratio = value / self.p.mass_config_kg,
+            T::PretensionMm => {
+                self.actuator = self
+                    .actuator
+                    .maccepa()
+                    .at(value * 1e-3)
+                    .map_err(|source| ApplyError::Pretension { key, source })?;
+            }
+        }
+        if g != self.gait.tunables() {
+            self.gait.set_tunables(g).map_err(|source| ApplyError::Gait { key, source })?;
+        }
+        let i = t.index() as usize;
+        let previous = self.tuned[i];
+        self.tuned[i] = value;
+        Ok(previous)
+    }
+
+    /// A tunable's value in force (configuration unit).
+    pub fn tunable(&self, t: crate::tunables::Tunable) -> f64 {
+        self.tuned[t.index() as usize]
+    }
+
+    /// The sequence number the next [`Self::step`] will give its command and status.
+    pub fn next_seq(&self) -> u64 {
+        self.seq + 1
     }
 
     /// Starts the SIGTERM fade-out at `t_ns` (idempotent).
@@ -446,7 +520,12 @@ impl Controller {
         // 4. desired torque and the actuator's share
         let scale = self.torque_scale(t_ns);
         let tau_d = match phase {
-            Some(ph) => scale * self.p.torque_fraction * self.reference.sample(ph).ankle_torque_nm,
+            Some(ph) => {
+                scale
+                    * self.p.torque_fraction
+                    * self.p.mass_ratio
+                    * self.reference.sample(ph).ankle_torque_nm
+            }
             None => 0.0,
         };
         // A frame that failed its checks contributes nothing (its values may be NaN).

@@ -20,12 +20,17 @@
 use crate::config::Config;
 use crate::controller::Controller;
 use crate::histogram::Histogram;
-use crate::hook::{CycleRecord, CycleSink};
+use crate::hook::{CycleRecord, CycleSink, EventRecord, event_kind};
+use crate::tunables::TunableUpdate;
+use ankle_log::queue::Consumer;
 use crate::rt::{self, RtOutcome, RtRequest};
 use crate::{notify, transport};
 use ankle_msgs::{CommandFrame, SensorFrame, StatusFrame, fault, mode, services};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering::Relaxed};
+use std::sync::atomic::{
+    AtomicBool, AtomicU32, AtomicU64,
+    Ordering::{Relaxed, Release},
+};
 use std::time::Duration;
 
 /// Figures shared by the control thread with the supervisor (all lock-free).
@@ -43,6 +48,55 @@ pub struct LoopShared {
     pub lateness: Histogram,
     pub compute: Histogram,
     pub done: AtomicBool,
+    /// Newest gait state (`ankle_msgs::gait_state`).
+    pub gait_state: AtomicU32,
+    /// Records the recorder has dropped so far.
+    pub recorder_dropped: AtomicU64,
+    /// Whether the loop has a recorder at all.
+    pub recorder_attached: AtomicBool,
+    /// Live tuning (`crate::control`): id of the newest applied [`TunableUpdate`], published
+    /// with release ordering after the three fields below.
+    pub applied_id: AtomicU64,
+    /// Sequence number of the first command/status computed with it.
+    pub applied_seq: AtomicU64,
+    /// Previous value (f64 bits).
+    pub applied_previous: AtomicU64,
+    /// 0 = applied, 1 = refused by the controller (nothing changed).
+    pub applied_error: AtomicU32,
+}
+
+/// Applies every queued tunable update (the start of a cycle, before `Controller::step`) and
+/// publishes each result; the recorder gets a PARAMETER event per applied change. No allocation.
+pub fn apply_updates(
+    rx: &mut Consumer<TunableUpdate>,
+    ctl: &mut Controller,
+    sh: &LoopShared,
+    recorder: Option<&mut Box<dyn CycleSink>>,
+    t_ns: u64,
+) {
+    let mut recorder = recorder;
+    while let Some(u) = rx.pop() {
+        let seq = ctl.next_seq();
+        match ctl.apply_tunable(u.tunable, u.value) {
+            Ok(prev) => {
+                sh.applied_previous.store(prev.to_bits(), Relaxed);
+                sh.applied_error.store(0, Relaxed);
+                if let Some(r) = recorder.as_mut() {
+                    let _ = r.event(&EventRecord::new(
+                        t_ns,
+                        event_kind::PARAMETER,
+                        u.tunable.index(),
+                        u.value,
+                        prev,
+                        u.tunable.key(),
+                    ));
+                }
+            }
+            Err(_) => sh.applied_error.store(1, Relaxed),
+        }
+        sh.applied_seq.store(seq, Relaxed);
+        sh.applied_id.store(u.id, Release);
+    }
 }
 
 /// Options of `ankled run` beyond the configuration.
@@ -79,10 +133,12 @@ pub fn run(cfg: Config, controller: Controller, opts: RunOptions) -> anyhow::Res
     let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<RtOutcome, String>>();
     let sh = shared.clone();
     let cfg2 = cfg.clone();
+    let (tun_tx, tun_rx) = ankle_log::queue::channel::<TunableUpdate>(crate::control::RING_CAPACITY);
+    let tun_rx = cfg.control.enabled.then_some(tun_rx);
     let handle = std::thread::Builder::new()
         .name("ankled-rt".into())
         .stack_size(1 << 20)
-        .spawn(move || control_thread(cfg2, controller, opts, sh, ready_tx))?;
+        .spawn(move || control_thread(cfg2, controller, opts, sh, ready_tx, tun_rx))?;
 
     let thread_outcome = match ready_rx.recv_timeout(Duration::from_secs(10)) {
         Ok(Ok(o)) => o,
@@ -93,6 +149,18 @@ pub fn run(cfg: Config, controller: Controller, opts: RunOptions) -> anyhow::Res
         Err(_) => anyhow::bail!("the control thread did not start within 10 s"),
     };
     outcome.degraded_bits |= thread_outcome.degraded_bits;
+    let control = if cfg.control.enabled {
+        match crate::control::start(&cfg, shared.clone(), tun_tx) {
+            Ok(c) => Some(c),
+            Err(e) => {
+                rt::TERMINATE_COUNT.fetch_add(2, Relaxed);
+                let _ = handle.join();
+                return Err(e);
+            }
+        }
+    } else {
+        None
+    };
     outcome.warnings.extend(thread_outcome.warnings);
     shared.degraded.store(outcome.degraded_bits, Relaxed);
     for w in &outcome.warnings {
@@ -137,6 +205,9 @@ pub fn run(cfg: Config, controller: Controller, opts: RunOptions) -> anyhow::Res
     }
     let (cycles, dropped) =
         handle.join().map_err(|_| anyhow::anyhow!("the control thread panicked"))?;
+    if let Some(c) = control {
+        c.join();
+    }
     let report = RunReport {
         cycles,
         overruns: shared.overruns.load(Relaxed),
@@ -183,6 +254,7 @@ fn control_thread(
     mut opts: RunOptions,
     sh: Arc<LoopShared>,
     ready: std::sync::mpsc::Sender<Result<RtOutcome, String>>,
+    mut tunables_rx: Option<Consumer<TunableUpdate>>,
 ) -> (u64, u64) {
     // --- setup (may allocate) ---
     let inst = cfg.instance.name.clone();
@@ -221,6 +293,8 @@ fn control_thread(
     let mut overruns = 0u64;
     let mut last_compute = 0u64;
     let mut stop_requested = false;
+    sh.recorder_attached.store(opts.recorder.is_some(), Relaxed);
+    let mut recording = sh.recording.load(Relaxed);
     let mut deadline = rt::now_ns() + period;
     loop {
         rt::sleep_until_ns(deadline);
@@ -232,6 +306,19 @@ fn control_thread(
             deadline += missed * period;
         }
         transport::newest(&sub, &mut sensor);
+        // Live tuning and recording switches take effect at this cycle boundary.
+        if let Some(rx) = tunables_rx.as_mut() {
+            apply_updates(rx, &mut ctl, &sh, opts.recorder.as_mut(), wake);
+        }
+        let rec_now = sh.recording.load(Relaxed);
+        if rec_now != recording {
+            recording = rec_now;
+            if let Some(r) = opts.recorder.as_mut() {
+                let name = if rec_now { "recording started" } else { "recording stopped" };
+                let ev = EventRecord::new(wake, event_kind::RECORDING, rec_now as u32, 0.0, 0.0, name);
+                let _ = r.event(&ev);
+            }
+        }
 
         let term = rt::terminate_count();
         let limit_hit = opts.max_cycles.is_some_and(|m| cycles >= m);
@@ -261,6 +348,10 @@ fn control_thread(
         sh.mode.store(st.mode, Relaxed);
         sh.latched.store(st.latched_fault_bits, Relaxed);
         sh.heel_strikes.store(st.heel_strikes, Relaxed);
+        sh.gait_state.store(st.gait_state, Relaxed);
+        if let Some(r) = opts.recorder.as_ref() {
+            sh.recorder_dropped.store(r.dropped(), Relaxed);
+        }
         sh.overruns.store(overruns, Relaxed);
         sh.lateness.record(late);
         last_compute = rt::now_ns().saturating_sub(wake);

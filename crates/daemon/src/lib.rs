@@ -6,9 +6,12 @@
 //! * [`daemon`]: `ankled run` — the 1 kHz real-time thread, iceoryx2 ports, systemd notify.
 //! * [`sim`]: `ankle-sim` — the simulated prosthesis behind the same services.
 //! * [`walk`]: `ankled walk` — the main job: both processes, scored against ground truth.
+//! * [`tunables`], [`control`]: live tuning — the run-time tunables and the Unix-socket control
+//!   plane behind `ankled ctl` and `pyankle.Client`.
 //! * [`config`], [`transport`], [`rt`], [`histogram`], [`hook`], [`notify`]: plumbing.
 
 pub mod config;
+pub mod control;
 pub mod controller;
 pub mod daemon;
 pub mod histogram;
@@ -18,6 +21,7 @@ pub mod rt;
 pub mod safety;
 pub mod sim;
 pub mod transport;
+pub mod tunables;
 pub mod walk;
 
 /// Loads the configuration from `path` (or the embedded default) and applies an instance override.

@@ -1,0 +1,286 @@
+//! Run-time tunables: the settings `ankled ctl set` may change while the loop runs.
+//!
+//! Each tunable has the dotted key of its configuration entry and the configuration's unit
+//! (degrees and millimetres only at this edge, as in the file); [`crate::controller::Controller`]
+//! converts to SI once, when the update is applied.
+//!
+//! | key | unit | what it changes (controller stage, see [`crate::controller`]) |
+//! |---|---|---|
+//! | `gait.contact_on_n` | N | foot-contact onset threshold (stage 2, knee-core `ContactSettings::on_n`) |
+//! | `gait.contact_off_n` | N | foot-contact release threshold (< `gait.contact_on_n`) |
+//! | `gait.contact_debounce_ms` | ms | contact debounce |
+//! | `gait.cop_threshold_mm` | mm | CoP from the heel at which WA unlocks and ET locks |
+//! | `gait.et_release_knee_deg` | deg | knee flexion at which ET is commanded open |
+//! | `gait.dropout_grace_ms` | ms | how long an invalid insole reading is bridged |
+//! | `pid.kp_per_s` | 1/s | moment-arm PID proportional gain (stage 7) |
+//! | `pid.ki_per_s2` | 1/s² | integral gain (the integral state is kept) |
+//! | `pid.kd` | – | derivative gain |
+//! | `reference.torque_fraction` | – | `f` in `τ_d = s · f · τ_ref(φ)` (stage 4) |
+//! | `user.mass_kg` | kg | reference scaling: `τ_ref` scales linearly with body mass (the stride's torque is per kg × mass) |
+//! | `maccepa.pretension_mm` | mm | pretension set-point P (stage 5 inverse and the pretension motor command) |
+//!
+//! Limits are the configuration's own (`Config::validate`, knee-core `Tunables::validate`, the
+//! MACCEPA's pretension check): a value is accepted exactly when a configuration file holding it
+//! would be, so no rule is written twice. [`limit_of`] reads the limit text from those checks.
+//!
+//! Every other configuration key is **frozen** (loop rate, geometry, spring rate, motor, safety
+//! limits, instance name, ...): changing it is refused with "`loop.rate_hz` is frozen while the
+//! daemon runs; change it in the config and restart". A key that is not in the configuration at
+//! all is refused with the list of tunable keys.
+
+use crate::config::{Config, ConfigError, DEFAULT_TOML};
+use crate::controller::{BuildError, gait_config_from, maccepa_from};
+
+/// One tunable (its index is the `code` of the PARAMETER event and of [`TunableUpdate`]).
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Tunable {
+    ContactOnN = 0,
+    ContactOffN = 1,
+    ContactDebounceMs = 2,
+    CopThresholdMm = 3,
+    EtReleaseKneeDeg = 4,
+    DropoutGraceMs = 5,
+    PidKp = 6,
+    PidKi = 7,
+    PidKd = 8,
+    TorqueFraction = 9,
+    MassKg = 10,
+    PretensionMm = 11,
+}
+
+/// Number of tunables.
+pub const COUNT: usize = 12;
+
+/// Every tunable, in index order.
+pub const ALL: [Tunable; COUNT] = [
+    Tunable::ContactOnN,
+    Tunable::ContactOffN,
+    Tunable::ContactDebounceMs,
+    Tunable::CopThresholdMm,
+    Tunable::EtReleaseKneeDeg,
+    Tunable::DropoutGraceMs,
+    Tunable::PidKp,
+    Tunable::PidKi,
+    Tunable::PidKd,
+    Tunable::TorqueFraction,
+    Tunable::MassKg,
+    Tunable::PretensionMm,
+];
+
+impl Tunable {
+    /// The dotted configuration key.
+    pub const fn key(self) -> &'static str {
+        match self {
+            Tunable::ContactOnN => "gait.contact_on_n",
+            Tunable::ContactOffN => "gait.contact_off_n",
+            Tunable::ContactDebounceMs => "gait.contact_debounce_ms",
+            Tunable::CopThresholdMm => "gait.cop_threshold_mm",
+            Tunable::EtReleaseKneeDeg => "gait.et_release_knee_deg",
+            Tunable::DropoutGraceMs => "gait.dropout_grace_ms",
+            Tunable::PidKp => "pid.kp_per_s",
+            Tunable::PidKi => "pid.ki_per_s2",
+            Tunable::PidKd => "pid.kd",
+            Tunable::TorqueFraction => "reference.torque_fraction",
+            Tunable::MassKg => "user.mass_kg",
+            Tunable::PretensionMm => "maccepa.pretension_mm",
+        }
+    }
+    /// The unit of the value (the configuration's).
+    pub const fn unit(self) -> &'static str {
+        match self {
+            Tunable::ContactOnN | Tunable::ContactOffN => "N",
+            Tunable::ContactDebounceMs | Tunable::DropoutGraceMs => "ms",
+            Tunable::CopThresholdMm | Tunable::PretensionMm => "mm",
+            Tunable::EtReleaseKneeDeg => "deg",
+            Tunable::PidKp => "1/s",
+            Tunable::PidKi => "1/s²",
+            Tunable::PidKd | Tunable::TorqueFraction => "1",
+            Tunable::MassKg => "kg",
+        }
+    }
+    /// The index (event code).
+    pub const fn index(self) -> u32 {
+        self as u32
+    }
+    /// The tunable of index `i`.
+    pub fn from_index(i: u32) -> Option<Self> {
+        ALL.get(i as usize).copied()
+    }
+    /// The tunable of a dotted key.
+    pub fn from_key(key: &str) -> Option<Self> {
+        ALL.iter().copied().find(|t| t.key() == key)
+    }
+    /// Its value in `cfg`.
+    pub fn get(self, cfg: &Config) -> f64 {
+        match self {
+            Tunable::ContactOnN => cfg.gait.contact_on_n,
+            Tunable::ContactOffN => cfg.gait.contact_off_n,
+            Tunable::ContactDebounceMs => cfg.gait.contact_debounce_ms,
+            Tunable::CopThresholdMm => cfg.gait.cop_threshold_mm,
+            Tunable::EtReleaseKneeDeg => cfg.gait.et_release_knee_deg,
+            Tunable::DropoutGraceMs => cfg.gait.dropout_grace_ms,
+            Tunable::PidKp => cfg.pid.kp_per_s,
+            Tunable::PidKi => cfg.pid.ki_per_s2,
+            Tunable::PidKd => cfg.pid.kd,
+            Tunable::TorqueFraction => cfg.reference.torque_fraction,
+            Tunable::MassKg => cfg.user.mass_kg,
+            Tunable::PretensionMm => cfg.maccepa.pretension_mm,
+        }
+    }
+    fn slot(self, cfg: &mut Config) -> &mut f64 {
+        match self {
+            Tunable::ContactOnN => &mut cfg.gait.contact_on_n,
+            Tunable::ContactOffN => &mut cfg.gait.contact_off_n,
+            Tunable::ContactDebounceMs => &mut cfg.gait.contact_debounce_ms,
+            Tunable::CopThresholdMm => &mut cfg.gait.cop_threshold_mm,
+            Tunable::EtReleaseKneeDeg => &mut cfg.gait.et_release_knee_deg,
+            Tunable::DropoutGraceMs => &mut cfg.gait.dropout_grace_ms,
+            Tunable::PidKp => &mut cfg.pid.kp_per_s,
+            Tunable::PidKi => &mut cfg.pid.ki_per_s2,
+            Tunable::PidKd => &mut cfg.pid.kd,
+            Tunable::TorqueFraction => &mut cfg.reference.torque_fraction,
+            Tunable::MassKg => &mut cfg.user.mass_kg,
+            Tunable::PretensionMm => &mut cfg.maccepa.pretension_mm,
+        }
+    }
+}
+
+/// One validated change handed to the control thread (fixed size, `Copy`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TunableUpdate {
+    /// Request id (> 0, increasing); the loop publishes it once applied.
+    pub id: u64,
+    pub tunable: Tunable,
+    /// New value in the tunable's unit.
+    pub value: f64,
+}
+
+/// Why a change was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum TunableError {
+    #[error("unknown tunable `{key}`; the tunable keys are: {}", keys().join(", "))]
+    Unknown { key: String },
+    #[error("`{key}` is frozen while the daemon runs; change it in the config and restart")]
+    Frozen { key: String },
+    /// The value breaks the configuration's range rules (the message names key, value, limit).
+    #[error("{0}")]
+    Range(#[from] ConfigError),
+    #[error("tunable `{key}` = {value}: {message}")]
+    Model { key: &'static str, value: f64, message: String },
+}
+
+/// The tunable keys.
+pub fn keys() -> Vec<&'static str> {
+    ALL.iter().map(|t| t.key()).collect()
+}
+
+/// Every dotted key of the configuration (from the embedded default).
+pub fn config_keys() -> Vec<String> {
+    fn walk(t: &toml::Table, prefix: &str, out: &mut Vec<String>) {
+        for (k, v) in t {
+            let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+            match v {
+                toml::Value::Table(sub) => walk(sub, &p, out),
+                _ => out.push(p),
+            }
+        }
+    }
+    let mut out = vec![];
+    if let Ok(t) = DEFAULT_TOML.parse::<toml::Table>() {
+        walk(&t, "", &mut out);
+    }
+    out
+}
+
+/// Resolves `key`: a tunable, or the frozen / unknown refusal.
+pub fn lookup(key: &str) -> Result<Tunable, TunableError> {
+    if let Some(t) = Tunable::from_key(key) {
+        return Ok(t);
+    }
+    if config_keys().iter().any(|k| k == key) {
+        Err(TunableError::Frozen { key: key.into() })
+    } else {
+        Err(TunableError::Unknown { key: key.into() })
+    }
+}
+
+/// Validates `key = value` against `cfg` (the configuration in force) and returns the tunable
+/// and the configuration with the change, or the refusal. Runs the same checks as loading a
+/// file holding the value, then the cores' own (knee-core `Tunables::validate`, the MACCEPA's
+/// pretension check).
+pub fn validate(cfg: &Config, key: &str, value: f64) -> Result<(Tunable, Config), TunableError> {
+    let t = lookup(key)?;
+    let mut next = cfg.clone();
+    *t.slot(&mut next) = value;
+    next.validate()?;
+    let model = |e: String| TunableError::Model { key: t.key(), value, message: e };
+    gait_config_from(&next).tunables.validate().map_err(|e| model(e.to_string()))?;
+    maccepa_from(&next).map_err(|e: BuildError| model(e.to_string()))?;
+    Ok((t, next))
+}
+
+/// The limit text of a tunable, as the configuration's validation states it (from a NaN probe).
+pub fn limit_of(cfg: &Config, t: Tunable) -> String {
+    match validate(cfg, t.key(), f64::NAN) {
+        Err(TunableError::Range(ConfigError::Range { limit, .. })) => limit.to_string(),
+        Err(e) => e.to_string(),
+        Ok(_) => String::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_tunable_key_is_a_config_key_and_reads_its_default() {
+        let cfg = Config::default_config();
+        let all = config_keys();
+        for (i, t) in ALL.iter().enumerate() {
+            assert_eq!(t.index() as usize, i);
+            assert_eq!(Tunable::from_index(i as u32), Some(*t));
+            assert!(all.iter().any(|k| k == t.key()), "{}", t.key());
+            assert!(t.get(&cfg).is_finite());
+        }
+        assert_eq!(Tunable::PidKp.get(&cfg), 40.0, "configs/default.toml [pid] kp_per_s");
+    }
+
+    #[test]
+    fn frozen_and_unknown_keys_are_refused_with_the_documented_messages() {
+        let cfg = Config::default_config();
+        let e = validate(&cfg, "loop.rate_hz", 500.0).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "`loop.rate_hz` is frozen while the daemon runs; change it in the config and restart"
+        );
+        for k in ["maccepa.linkage_a_mm", "maccepa.lever_b_mm", "instance.name", "control.group"] {
+            assert!(matches!(lookup(k), Err(TunableError::Frozen { .. })), "{k}");
+        }
+        let e = validate(&cfg, "pid.kq", 1.0).unwrap_err().to_string();
+        assert!(e.contains("unknown tunable `pid.kq`") && e.contains("pid.kp_per_s"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_and_nan_name_key_value_and_limit() {
+        let cfg = Config::default_config();
+        let e = validate(&cfg, "pid.kp_per_s", -1.0).unwrap_err().to_string();
+        assert!(e.contains("pid.kp_per_s") && e.contains("-1") && e.contains("[0, 1e4]"), "{e}");
+        let e = validate(&cfg, "reference.torque_fraction", f64::NAN).unwrap_err().to_string();
+        assert!(e.contains("reference.torque_fraction") && e.contains("NaN"), "{e}");
+        // A relation with another key: contact_off_n must stay below contact_on_n (40 N).
+        let e = validate(&cfg, "gait.contact_off_n", 45.0).unwrap_err().to_string();
+        assert!(e.contains("gait.contact_off_n") && e.contains("45"), "{e}");
+        assert_eq!(limit_of(&cfg, Tunable::MassKg), "must be in [20, 250] kg");
+    }
+
+    #[test]
+    fn accepted_change_is_the_only_difference() {
+        let cfg = Config::default_config();
+        let (t, next) = validate(&cfg, "maccepa.pretension_mm", 9.0).unwrap();
+        assert_eq!(t, Tunable::PretensionMm);
+        let mut back = next.clone();
+        back.maccepa.pretension_mm = cfg.maccepa.pretension_mm;
+        assert_eq!(back, cfg);
+    }
+}
