@@ -441,6 +441,87 @@ pub fn request(path: &Path, req: &Value) -> io::Result<Value> {
     serde_json::from_str(&line).map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e))
 }
 
+/// `ankled ctl`: sends `req` to the daemon at `path`, prints the reply (human-readable, or the raw
+/// JSON with `json`); exit 0 on `"ok":true`, 1 with the daemon's message on a refusal or when
+/// the daemon cannot be reached.
+pub fn cli(path: &Path, req: &Value, json: bool) -> std::process::ExitCode {
+    use std::process::ExitCode;
+    let reply = match request(path, req) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("ankled ctl: cannot reach the daemon at {}: {e}", path.display());
+            return ExitCode::FAILURE;
+        }
+    };
+    if reply.get("ok") != Some(&Value::Bool(true)) {
+        let msg = reply.get("error").and_then(Value::as_str).unwrap_or("malformed reply");
+        if json {
+            println!("{reply}");
+        }
+        eprintln!("ankled ctl: {msg}");
+        return ExitCode::FAILURE;
+    }
+    if json {
+        println!("{reply}");
+        return ExitCode::SUCCESS;
+    }
+    println!("{}", human(req, &reply));
+    ExitCode::SUCCESS
+}
+
+/// The human-readable form of a successful reply.
+pub fn human(req: &Value, r: &Value) -> String {
+    let s = |v: &Value, k: &str| v.get(k).map(|x| x.to_string()).unwrap_or_default();
+    let line = |t: &Value| {
+        format!(
+            "{:<28} = {:>10} {:<5}  ({})",
+            t["key"].as_str().unwrap_or(""),
+            s(t, "value"),
+            t["unit"].as_str().unwrap_or(""),
+            t["limit"].as_str().unwrap_or("")
+        )
+    };
+    match req["op"].as_str().unwrap_or("") {
+        "get" => match r.get("tunables").and_then(Value::as_array) {
+            Some(all) => all.iter().map(line).collect::<Vec<_>>().join("\n"),
+            None => line(r),
+        },
+        "set" => format!(
+            "{} = {} {} (was {}), applied at cycle {}",
+            r["key"].as_str().unwrap_or(""),
+            s(r, "value"),
+            r["unit"].as_str().unwrap_or(""),
+            s(r, "previous"),
+            s(r, "applied_at_cycle")
+        ),
+        "record" => format!(
+            "recording {}{}",
+            if r["recording"] == Value::Bool(true) { "on" } else { "off" },
+            if r["changed"] == Value::Bool(true) { "" } else { " (unchanged)" }
+        ),
+        _ => {
+            let faults: Vec<&str> = r["latched_faults"]
+                .as_array()
+                .map(|a| a.iter().filter_map(Value::as_str).collect())
+                .unwrap_or_default();
+            format!(
+                "mode {}  gait {}  cycles {}  heel strikes {}\nlateness p99 {:.1} µs  max {:.1} µs  \
+                 overruns {}\nrecording {}  recorder drops {}\nlatched faults: {}",
+                r["mode"].as_str().unwrap_or("?"),
+                r["gait_state"].as_str().unwrap_or("?"),
+                s(r, "cycles"),
+                s(r, "heel_strikes"),
+                r["lateness_p99_us"].as_f64().unwrap_or(f64::NAN),
+                r["lateness_max_us"].as_f64().unwrap_or(f64::NAN),
+                s(r, "overruns"),
+                s(r, "recording"),
+                s(r, "recorder_dropped"),
+                if faults.is_empty() { "none".to_string() } else { faults.join(" ") }
+            )
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

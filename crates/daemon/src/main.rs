@@ -5,6 +5,7 @@
 //! ankled walk  [--config FILE] [--strides N] [--motor CHOICE]      # the main job: sim + daemon
 //! ankled check-config FILE                                         # validate, print nothing else
 //! ankled print-default-config                                      # the embedded default TOML
+//! ankled ctl [--socket PATH] [--json] get [KEY] | set KEY VALUE | status | record start|stop
 //! ```
 //! Exit codes: 0 success, 2 bad configuration (nothing started), 1 any other failure.
 
@@ -57,6 +58,42 @@ enum Cmd {
     CheckConfig { file: PathBuf },
     /// Print the embedded default configuration.
     PrintDefaultConfig,
+    /// Live tuning: talk to a running daemon's control plane.
+    Ctl {
+        /// Control socket; default: `[control] socket_path` of --config / the default config.
+        #[arg(long)]
+        socket: Option<PathBuf>,
+        /// Configuration whose `[control] socket_path` to use.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Instance name substituted for `{instance}` in the socket path.
+        #[arg(long)]
+        instance: Option<String>,
+        /// Print the daemon's raw JSON reply.
+        #[arg(long)]
+        json: bool,
+        #[command(subcommand)]
+        op: CtlOp,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum CtlOp {
+    /// Print one tunable (value, unit, limit) or all of them.
+    Get { key: Option<String> },
+    /// Change a tunable; prints the cycle it took effect at.
+    Set {
+        key: String,
+        #[arg(allow_hyphen_values = true)]
+        value: String,
+    },
+    /// The loop's live figures.
+    Status,
+    /// Start or stop recording.
+    Record {
+        #[arg(value_parser = ["start", "stop"])]
+        action: String,
+    },
 }
 
 fn bad_config(e: impl std::fmt::Display) -> ExitCode {
@@ -159,6 +196,30 @@ fn main() -> ExitCode {
             }
             Err(e) => bad_config(e),
         },
+        Cmd::Ctl { socket, config, instance, json, op } => {
+            let path = match socket {
+                Some(p) => p,
+                None => match ankled::load_config(config.as_deref(), instance.as_deref()) {
+                    Ok(c) => c.control.socket_path_for(&c.instance.name),
+                    Err(e) => return bad_config(e),
+                },
+            };
+            let req = match op {
+                CtlOp::Get { key } => serde_json::json!({"op": "get", "key": key}),
+                CtlOp::Set { key, value } => {
+                    // Numbers go as numbers; anything else (e.g. "nan") as text for the daemon
+                    // to refuse with its own message.
+                    let v = match value.parse::<f64>() {
+                        Ok(x) if x.is_finite() => serde_json::json!(x),
+                        _ => serde_json::json!(value),
+                    };
+                    serde_json::json!({"op": "set", "key": key, "value": v})
+                }
+                CtlOp::Status => serde_json::json!({"op": "status"}),
+                CtlOp::Record { action } => serde_json::json!({"op": "record", "action": action}),
+            };
+            ankled::control::cli(&path, &req, json)
+        }
         Cmd::PrintDefaultConfig => {
             print!("{DEFAULT_TOML}");
             ExitCode::SUCCESS

@@ -1,0 +1,315 @@
+//! Live tuning through the real processes: `ankled run` + `ankle-sim` over iceoryx2, this test
+//! as the third process subscribed to command and status, and `ankled ctl` as a fourth that
+//! talks to the daemon's control socket.
+//!
+//! The effect of a change is checked exactly, not with a tolerance: the controller computes
+//! `τ_d = s · f · (m/m₀) · τ_ref(φ)` (controller module docs, stage 4), and with `s = 1` and
+//! `m = m₀` every status frame's desired torque must equal `f · τ_ref(phase)` bit for bit, where
+//! `τ_ref` is the scaled reference built here from the same configuration. So the frame sequence
+//! number at which `f` changes is observable exactly.
+
+use ankle_msgs::{CommandFrame, StatusFrame, mode, services};
+use ankled::config::Config;
+use ankled::controller::Controller;
+use ankled::transport;
+use serde_json::Value;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+static SERIAL: Mutex<()> = Mutex::new(());
+
+const ANKLED: &str = env!("CARGO_BIN_EXE_ankled");
+const SIM: &str = env!("CARGO_BIN_EXE_ankle-sim");
+
+fn tmp(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("ankled-ctltest-{}-{name}", std::process::id()))
+}
+
+fn spawn(bin: &str, args: &[&str]) -> Child {
+    Command::new(bin)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn kill(c: &Child, sig: i32) {
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(c.id() as libc::pid_t, sig) };
+}
+
+struct Listener {
+    _node: iceoryx2::node::Node<transport::Svc>,
+    st: iceoryx2::port::subscriber::Subscriber<transport::Svc, StatusFrame, ()>,
+    cmd: iceoryx2::port::subscriber::Subscriber<transport::Svc, CommandFrame, ()>,
+    status: Vec<StatusFrame>,
+    commands: Vec<CommandFrame>,
+}
+
+impl Listener {
+    fn new(inst: &str) -> Self {
+        let node = transport::node(&format!("listener_{inst}")).unwrap();
+        let st = transport::subscriber::<StatusFrame>(&node, inst, services::STATUS).unwrap();
+        let cmd = transport::subscriber::<CommandFrame>(&node, inst, services::COMMAND).unwrap();
+        Self { _node: node, st, cmd, status: vec![], commands: vec![] }
+    }
+    fn poll(&mut self) {
+        transport::drain(&self.st, |f| self.status.push(*f));
+        transport::drain(&self.cmd, |f| self.commands.push(*f));
+    }
+    fn poll_for(&mut self, d: Duration) {
+        let t0 = Instant::now();
+        while t0.elapsed() < d {
+            self.poll();
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+    fn until(&mut self, limit: Duration, what: &str, pred: impl Fn(&StatusFrame) -> bool) {
+        let t0 = Instant::now();
+        loop {
+            self.poll();
+            if self.status.last().is_some_and(&pred) {
+                return;
+            }
+            assert!(t0.elapsed() < limit, "timed out waiting for {what}: {:?}", self.status.last());
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+}
+
+/// Daemon + simulator + listener; the control socket in a temp directory.
+struct Rig {
+    daemon: Child,
+    sim: Child,
+    l: Listener,
+    cfg: Config,
+    socket: PathBuf,
+}
+
+fn rig(name: &str) -> Rig {
+    let inst = format!("c{}_{name}", std::process::id());
+    let dir = tmp(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let toml = format!(
+        "[loop]\nsched_fifo_priority = 0\nmlockall = false\n\
+         [sim]\nsched_fifo_priority = 0\n\
+         [control]\nsocket_path = \"{}/{{instance}}.sock\"\n",
+        dir.display()
+    );
+    let path = dir.join("config.toml");
+    std::fs::File::create(&path).unwrap().write_all(toml.as_bytes()).unwrap();
+    let mut cfg = Config::from_file(&path).unwrap();
+    cfg.instance.name = inst.clone();
+    let socket = cfg.control.socket_path_for(&inst);
+    let l = Listener::new(&inst);
+    let p = path.to_str().unwrap();
+    let daemon = spawn(ANKLED, &["run", "--config", p, "--instance", &inst]);
+    let sim = spawn(SIM, &["--config", p, "--instance", &inst]);
+    let mut r = Rig { daemon, sim, l, cfg, socket };
+    let t0 = Instant::now();
+    while !r.socket.exists() {
+        if t0.elapsed() > Duration::from_secs(20) || r.daemon.try_wait().unwrap().is_some() {
+            kill(&r.daemon, libc::SIGKILL);
+            let _ = r.daemon.wait();
+            let mut err = String::new();
+            use std::io::Read;
+            let _ = r.daemon.stderr.take().unwrap().read_to_string(&mut err);
+            panic!("no control socket at {:?}; daemon stderr: {err}", r.socket);
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    r
+}
+
+impl Drop for Rig {
+    fn drop(&mut self) {
+        kill(&self.sim, libc::SIGKILL);
+        kill(&self.daemon, libc::SIGKILL);
+        let _ = self.sim.wait();
+        let _ = self.daemon.wait();
+    }
+}
+
+fn ctl(socket: &Path, args: &[&str]) -> Output {
+    let mut a = vec!["ctl", "--socket", socket.to_str().unwrap(), "--json"];
+    a.extend_from_slice(args);
+    Command::new(ANKLED).args(&a).output().unwrap()
+}
+
+fn ok_json(out: &Output) -> Value {
+    assert!(out.status.success(), "ankled ctl failed: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn refused(out: &Output) -> String {
+    assert_eq!(out.status.code(), Some(1), "expected a refusal: {:?}", out);
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// Walks until the listener has seen a few heel strikes with the full torque.
+fn walk_in(r: &mut Rig) {
+    r.l.until(Duration::from_secs(40), "walking", |s| s.mode == mode::RUNNING && s.heel_strikes >= 2);
+}
+
+/// Checks `desired == f · τ_ref(phase)` exactly on every RUNNING frame of `frames`; returns how
+/// many frames carried torque.
+fn assert_fraction(frames: &[StatusFrame], reference: &ankle_core::GaitCycle, f: f64, what: &str) -> usize {
+    let mut with_torque = 0;
+    for s in frames.iter().filter(|s| s.mode == mode::RUNNING && s.torque_scale == 1.0) {
+        // Before the first heel strike (and after a stop) the phase is undefined: no torque.
+        if s.desired_torque_nm == 0.0 {
+            continue;
+        }
+        let expect = f * reference.sample(s.phase).ankle_torque_nm;
+        assert_eq!(s.desired_torque_nm, expect, "{what}: frame seq {} (phase {})", s.seq, s.phase);
+        with_torque += 1;
+    }
+    with_torque
+}
+
+#[test]
+fn tunable_set_through_the_cli_changes_the_commands_exactly_from_the_reported_cycle() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut r = rig("set");
+    let reference = Controller::new(&r.cfg).unwrap().reference().clone();
+    walk_in(&mut r);
+    let out = ok_json(&ctl(&r.socket, &["set", "reference.torque_fraction", "0.5"]));
+    assert_eq!(out["previous"], 1.0);
+    assert_eq!(out["value"], 0.5);
+    let n = out["applied_at_cycle"].as_u64().unwrap();
+    r.l.poll_for(Duration::from_millis(1500));
+    let (before, after): (Vec<StatusFrame>, Vec<StatusFrame>) =
+        r.l.status.iter().partition(|s| s.seq < n);
+    let seen_before = assert_fraction(&before, &reference, 1.0, "before the set");
+    let seen_after = assert_fraction(&after, &reference, 0.5, "from the reported cycle on");
+    assert!(seen_before > 100 && seen_after > 100, "{seen_before} / {seen_after} frames");
+    // The boundary itself: the frame just before N has the old fraction and N the new one
+    // (both must have been received for the claim "from the next cycle" to be checked).
+    let at = |k: u64| r.l.status.iter().find(|s| s.seq == k).copied();
+    let (prev, first) = (at(n - 1).expect("frame N-1 received"), at(n).expect("frame N received"));
+    assert_fraction(&[prev], &reference, 1.0, "frame N-1");
+    assert_fraction(&[first], &reference, 0.5, "frame N");
+    // The commands follow: the command of each cycle is computed from the same torque (its
+    // moment-arm set-point equals the status's, frame by frame).
+    for c in r.l.commands.iter().filter(|c| c.seq >= n.saturating_sub(5) && c.seq < n + 5) {
+        if let Some(s) = at(c.seq) {
+            assert_eq!(c.moment_arm_setpoint_rad, s.moment_arm_setpoint_rad, "seq {}", c.seq);
+        }
+    }
+    // The change reads back; a second set reports the first's value as previous.
+    let got = ok_json(&ctl(&r.socket, &["get", "reference.torque_fraction"]));
+    assert_eq!(got["value"], 0.5);
+    let out = ok_json(&ctl(&r.socket, &["set", "maccepa.pretension_mm", "9"]));
+    let m = out["applied_at_cycle"].as_u64().unwrap();
+    assert!(m > n);
+    r.l.poll_for(Duration::from_millis(300));
+    for c in r.l.commands.iter().filter(|c| c.mode == mode::RUNNING) {
+        let expect = if c.seq < m { 7.0 * 1e-3 } else { 9.0 * 1e-3 }; // mm → m as the controller converts
+        assert_eq!(c.pretension_setpoint_m, expect, "pretension command at seq {} (set at {m})", c.seq);
+    }
+}
+
+#[test]
+fn bad_values_are_refused_naming_key_value_and_limit_and_change_nothing() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut r = rig("bad");
+    let reference = Controller::new(&r.cfg).unwrap().reference().clone();
+    walk_in(&mut r);
+    let before = ok_json(&ctl(&r.socket, &["get"]));
+    let cases: [(&[&str], &[&str]); 6] = [
+        (&["set", "reference.torque_fraction", "1.5"], &["reference.torque_fraction", "1.5", "(0, 1]"]),
+        (&["set", "reference.torque_fraction", "nan"], &["reference.torque_fraction", "NaN", "(0, 1]"]),
+        (&["set", "maccepa.pretension_mm", "-3"], &["maccepa.pretension_mm", "-3", "[0, 40] mm"]),
+        (&["set", "gait.contact_off_n", "60"], &["gait.contact_off_n", "60", "gait.contact_on_n"]),
+        (&["set", "pid.kq", "1"], &["unknown tunable `pid.kq`", "pid.kp_per_s", "maccepa.pretension_mm"]),
+        (
+            &["set", "loop.rate_hz", "500"],
+            &["`loop.rate_hz` is frozen while the daemon runs; change it in the config and restart"],
+        ),
+    ];
+    for (args, needles) in cases {
+        let msg = refused(&ctl(&r.socket, args));
+        for n in needles {
+            assert!(msg.contains(n), "{args:?}: {msg:?} lacks {n:?}");
+        }
+    }
+    let msg = refused(&ctl(&r.socket, &["set", "maccepa.lever_b_mm", "60"]));
+    assert!(msg.contains("`maccepa.lever_b_mm` is frozen"), "{msg}");
+    r.l.poll_for(Duration::from_millis(500));
+    // Nothing changed: every tunable reads back as before, every frame still has f = 1 and the
+    // configured pretension.
+    assert_eq!(ok_json(&ctl(&r.socket, &["get"])), before);
+    assert!(assert_fraction(&r.l.status, &reference, 1.0, "after refusals") > 100);
+    for c in r.l.commands.iter().filter(|c| c.mode == mode::RUNNING) {
+        assert_eq!(c.pretension_setpoint_m, 7.0 * 1e-3, "seq {}", c.seq);
+    }
+}
+
+#[test]
+fn status_and_record_replies_describe_the_running_loop() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut r = rig("status");
+    walk_in(&mut r);
+    let st = ok_json(&ctl(&r.socket, &["status"]));
+    assert_eq!(st["mode"], "running");
+    assert!(st["cycles"].as_u64().unwrap() > 100);
+    assert!(st["heel_strikes"].as_u64().unwrap() >= 2);
+    assert_eq!(st["latched_faults"], serde_json::json!([]));
+    assert!(["SW", "ES", "MS", "LS"].contains(&st["gait_state"].as_str().unwrap()));
+    // `ankled run` has no recorder attached: starting one is refused, stopping is a no-op.
+    let msg = refused(&ctl(&r.socket, &["record", "start"]));
+    assert!(msg.contains("no recorder"), "{msg}");
+    let stop = ok_json(&ctl(&r.socket, &["record", "stop"]));
+    assert_eq!(stop["changed"], false);
+    // The human-readable form (no --json).
+    let out = Command::new(ANKLED)
+        .args(["ctl", "--socket", r.socket.to_str().unwrap(), "get", "pid.kp_per_s"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("pid.kp_per_s") && text.contains("40.0") && text.contains("1/s"), "{text}");
+}
+
+/// (c) A peer that fails the credential check is refused. As root the test runs `ankled ctl` as
+/// `nobody` (setpriv): first against the socket's 0660 mode (the filesystem refuses), then with
+/// the mode opened to 0666 so that only the daemon's SO_PEERCRED check stands in the way. Not
+/// as root, the same policy is checked on a socketpair in `control::tests` (unit tests).
+#[test]
+fn a_peer_outside_root_the_daemon_user_and_the_group_is_refused() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // SAFETY: no preconditions.
+    if unsafe { libc::getuid() } != 0 || !Path::new("/usr/bin/setpriv").exists() {
+        eprintln!("not root or no setpriv: the credential policy is tested in control::tests only");
+        return;
+    }
+    let r = rig("cred");
+    let as_nobody = || {
+        Command::new("/usr/bin/setpriv")
+            .args(["--reuid=65534", "--regid=65534", "--clear-groups", ANKLED])
+            .args(["ctl", "--socket", r.socket.to_str().unwrap(), "status"])
+            .output()
+            .unwrap()
+    };
+    // The socket's directory must be traversable by nobody for the test to reach the checks.
+    use std::os::unix::fs::PermissionsExt;
+    let dir = r.socket.parent().unwrap();
+    std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let mode = std::fs::metadata(&r.socket).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode, 0o660);
+    let out = as_nobody();
+    assert!(!out.status.success());
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(msg.contains("Permission denied"), "filesystem refusal: {msg}");
+    std::fs::set_permissions(&r.socket, std::fs::Permissions::from_mode(0o666)).unwrap();
+    let out = as_nobody();
+    assert_eq!(out.status.code(), Some(1));
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(msg.contains("permission denied: uid 65534"), "SO_PEERCRED refusal: {msg}");
+    // Root (this process) is still served.
+    ok_json(&ctl(&r.socket, &["status"]));
+}
