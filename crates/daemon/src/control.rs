@@ -181,8 +181,13 @@ pub fn start(
         )),
     };
     if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| anyhow::anyhow!("control socket directory {}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|e| {
+            anyhow::anyhow!(
+                "control socket directory {}: {e} (set `control.socket_path`, or \
+                 `control.enabled = false`)",
+                dir.display()
+            )
+        })?;
     }
     if path.exists() {
         if std::os::unix::net::UnixStream::connect(&path).is_ok() {
@@ -195,8 +200,12 @@ pub fn start(
         std::fs::remove_file(&path)
             .map_err(|e| anyhow::anyhow!("stale control socket {}: {e}", path.display()))?;
     }
-    let listener = std::os::unix::net::UnixListener::bind(&path)
-        .map_err(|e| anyhow::anyhow!("control socket {}: {e}", path.display()))?;
+    let listener = std::os::unix::net::UnixListener::bind(&path).map_err(|e| {
+        anyhow::anyhow!(
+            "control socket {}: {e} (set `control.socket_path`, or `control.enabled = false`)",
+            path.display()
+        )
+    })?;
     std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o660))?;
     if let Some((name, gid)) = &group {
         std::os::unix::fs::chown(&path, None, Some(*gid))

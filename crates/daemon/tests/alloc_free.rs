@@ -1,10 +1,15 @@
 //! `Controller::step` allocates nothing: a counting global allocator, armed only around the
 //! controller's steps, over three simulated strides of every path (starting, standing, walking
-//! with the locks switching, the safe state after a NaN, the fade-out and the final stop).
+//! with the locks switching, the safe state after a NaN, the fade-out and the final stop), and the
+//! cycle-boundary hand-off of live tuning (`daemon::apply_updates`: ring pop, `apply_tunable` of
+//! every tunable, the PARAMETER event).
 
 use ankled::config::Config;
 use ankled::controller::Controller;
+use ankled::daemon::{LoopShared, apply_updates};
+use ankled::hook::{CycleRecord, CycleSink, EventRecord, event_kind};
 use ankled::sim::Simulator;
+use ankled::tunables::{self, Tunable, TunableUpdate};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::SeqCst};
 
@@ -37,12 +42,33 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// A recorder that only counts events.
+#[derive(Debug)]
+struct EventCounter(u64);
+impl CycleSink for EventCounter {
+    fn push(&mut self, _: &CycleRecord) -> bool {
+        true
+    }
+    fn event(&mut self, ev: &EventRecord) -> bool {
+        assert_eq!(ev.kind, event_kind::PARAMETER);
+        self.0 += 1;
+        true
+    }
+    fn dropped(&self) -> u64 {
+        0
+    }
+}
+
 #[test]
 fn controller_step_allocates_nothing_on_any_path() {
     let cfg = Config::default_config();
     let mut ctl = Controller::new(&cfg).unwrap();
     let mut sim = Simulator::new(&cfg).unwrap();
     let mut steps = 0u64;
+    let (mut tx, mut rx) = ankle_log::queue::channel::<TunableUpdate>(16);
+    let shared = LoopShared::default();
+    let mut sink: Option<Box<dyn CycleSink>> = Some(Box::new(EventCounter(0)));
+    let mut applied = 0u64;
     let mut modes = [0u64; 5];
     for k in 1..=5000u64 {
         let t = k * 1_000_000;
@@ -56,7 +82,19 @@ fn controller_step_allocates_nothing_on_any_path() {
         if k == 3700 {
             ctl.request_stop(t);
         }
+        if k == 1500 || k == 1800 {
+            // Walking: every tunable changes at once (validated values, as the control plane
+            // would push them), then back.
+            let cfg2 = Config::default_config();
+            for (i, &tu) in tunables::ALL.iter().enumerate() {
+                let v = tu.get(&cfg2) * if k == 1500 { 0.9 } else { 1.0 };
+                let v = if tu == Tunable::PidKd { 0.01 } else { v };
+                tx.push(TunableUpdate { id: applied + i as u64 + 1, tunable: tu, value: v }).unwrap();
+            }
+            applied += tunables::COUNT as u64;
+        }
         ARMED.store(true, SeqCst);
+        apply_updates(&mut rx, &mut ctl, &shared, sink.as_mut(), t);
         let (cmd, st) = ctl.step(t, &out.sensor);
         ARMED.store(false, SeqCst);
         steps += 1;
@@ -67,6 +105,9 @@ fn controller_step_allocates_nothing_on_any_path() {
         }
     }
     assert!(steps > 3700, "{steps}");
+    assert_eq!(shared.applied_id.load(SeqCst), applied, "every update was applied");
+    assert_eq!(shared.applied_error.load(SeqCst), 0);
+    assert_eq!(format!("{sink:?}"), format!("Some(EventCounter({applied}))"));
     assert!(modes.iter().all(|&m| m > 0), "every mode was exercised: {modes:?}");
     assert_eq!(ALLOCS.load(SeqCst), 0, "allocations during {steps} controller steps");
 }

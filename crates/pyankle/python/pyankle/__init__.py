@@ -31,6 +31,9 @@ from ._pyankle import (
 
 # --- knee (issue 5) ---
 
+# --- live tuning client (issue 7) ---
+from .client import Client, ControlError, SetResult, Tunable
+
 __all__ = [
     "IncompleteLogWarning",
     "Log",
@@ -48,6 +51,11 @@ __all__ = [
     # --- issue 3 names ---
     # --- issue 4 names ---
     # --- issue 5 names ---
+    # --- issue 7 client names ---
+    "Client",
+    "ControlError",
+    "SetResult",
+    "Tunable",
 ]
 
 del _pyankle

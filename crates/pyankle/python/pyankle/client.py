@@ -1,0 +1,142 @@
+"""Live tuning: a client of the ``ankled`` control plane (pure Python, over its Unix socket).
+
+The daemon serves one JSON object per line each way (see ``crates/daemon/src/control.rs``).
+Values are in each tunable's configuration unit, the unit named in the key (``_mm``, ``_deg``,
+``_ms``, ``_n``, ``_kg``, ``_per_s``); ``Client().get()`` lists them with units and limits.
+
+>>> c = Client("/run/ankled/ankled.sock")          # doctest: +SKIP
+>>> c.set("reference.torque_fraction", 0.7)         # doctest: +SKIP
+SetResult(key='reference.torque_fraction', value=0.7, previous=1.0, unit='1', applied_at_cycle=81234)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import socket
+from dataclasses import dataclass
+from typing import Any, Dict, Optional, Union, overload
+
+from ._pyankle import PyankleError
+
+#: The socket of the default instance (``[control] socket_path`` with ``instance.name = ankled``).
+DEFAULT_SOCKET = "/run/ankled/ankled.sock"
+
+
+class ControlError(PyankleError):
+    """The daemon refused a request (the message is the daemon's: it names the key, the value
+    and the limit), or could not be reached."""
+
+
+@dataclass(frozen=True)
+class Tunable:
+    """One run-time tunable: ``value`` in ``unit``; ``limit`` as the daemon's validation states it."""
+
+    key: str
+    value: float
+    unit: str
+    limit: str
+
+
+@dataclass(frozen=True)
+class SetResult:
+    """An applied change: ``applied_at_cycle`` is the sequence number of the first command and
+    status frame computed with the new value."""
+
+    key: str
+    value: float
+    previous: float
+    unit: str
+    applied_at_cycle: int
+
+
+class Client:
+    """A connection to a running ``ankled``'s control plane.
+
+    ``socket_path`` defaults to ``$ANKLED_SOCKET`` or :data:`DEFAULT_SOCKET`. Each call opens a
+    connection, sends one request and waits for the reply (at most ``timeout_s`` seconds; a
+    ``set`` returns once the control loop has applied it). The caller must be root, the daemon's
+    user or a member of its ``[control] group``.
+    """
+
+    def __init__(
+        self,
+        socket_path: Optional[Union[str, "os.PathLike[str]"]] = None,
+        timeout_s: float = 10.0,
+    ) -> None:
+        if socket_path is None:
+            socket_path = os.environ.get("ANKLED_SOCKET", DEFAULT_SOCKET)
+        self.socket_path: str = os.fspath(socket_path)
+        self.timeout_s: float = timeout_s
+
+    def __repr__(self) -> str:
+        return f"Client({self.socket_path!r})"
+
+    def _request(self, req: Dict[str, Any]) -> Dict[str, Any]:
+        try:
+            with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+                s.settimeout(self.timeout_s)
+                s.connect(self.socket_path)
+                s.sendall(json.dumps(req, allow_nan=False).encode() + b"\n")
+                buf = b""
+                while not buf.endswith(b"\n"):
+                    chunk = s.recv(65536)
+                    if not chunk:
+                        break
+                    buf += chunk
+        except OSError as e:
+            raise ControlError(f"cannot reach the daemon at {self.socket_path}: {e}") from e
+        try:
+            reply: Dict[str, Any] = json.loads(buf)
+        except ValueError as e:
+            raise ControlError(f"malformed reply from {self.socket_path}: {buf!r}") from e
+        if reply.get("ok") is not True:
+            raise ControlError(str(reply.get("error", "malformed reply")))
+        return reply
+
+    @overload
+    def get(self, key: str) -> Tunable: ...
+    @overload
+    def get(self, key: None = None) -> Dict[str, Tunable]: ...
+    def get(self, key: Optional[str] = None) -> Union[Tunable, Dict[str, Tunable]]:
+        """One tunable (``key``, e.g. ``"pid.kp_per_s"``), or all of them by key."""
+
+        def one(d: Dict[str, Any]) -> Tunable:
+            return Tunable(str(d["key"]), float(d["value"]), str(d["unit"]), str(d["limit"]))
+
+        if key is None:
+            r = self._request({"op": "get"})
+            return {t.key: t for t in map(one, r["tunables"])}
+        return one(self._request({"op": "get", "key": key}))
+
+    def set(self, key: str, value: float) -> SetResult:
+        """Sets ``key`` to ``value`` (in the key's unit); returns once the loop applied it.
+
+        Raises :class:`ControlError` with the daemon's message for an out-of-range or non-finite
+        value, an unknown key, or a frozen one (loop rate, geometry, ...): nothing changes then.
+        """
+        v = float(value)
+        # JSON has no NaN/inf: send them as text for the daemon to refuse with its message.
+        wire: Union[float, str] = v if math.isfinite(v) else repr(v)
+        r = self._request({"op": "set", "key": key, "value": wire})
+        return SetResult(
+            key=str(r["key"]),
+            value=float(r["value"]),
+            previous=float(r["previous"]),
+            unit=str(r["unit"]),
+            applied_at_cycle=int(r["applied_at_cycle"]),
+        )
+
+    def status(self) -> Dict[str, Any]:
+        """The loop's live figures: ``cycles``, ``mode``, ``latched_faults`` (names),
+        ``gait_state``, ``heel_strikes``, ``lateness_p99_us`` / ``lateness_max_us`` (µs),
+        ``overruns``, ``recorder_dropped``, ``recording``, ``degraded_bits``."""
+        r = self._request({"op": "status"})
+        r.pop("ok", None)
+        return r
+
+    def record(self, start: bool) -> bool:
+        """Starts (``True``) or stops recording; returns whether the daemon is now recording."""
+        r = self._request({"op": "record", "action": "start" if start else "stop"})
+        return bool(r["recording"])
