@@ -133,9 +133,8 @@ pub fn group_gid(name: &str) -> io::Result<u32> {
     let mut buf = vec![0 as libc::c_char; 16384];
     let mut out: *mut libc::group = std::ptr::null_mut();
     // SAFETY: every pointer is valid for the call; `buf` outlives it.
-    let r = unsafe {
-        libc::getgrnam_r(c.as_ptr(), &mut grp, buf.as_mut_ptr(), buf.len(), &mut out)
-    };
+    let r =
+        unsafe { libc::getgrnam_r(c.as_ptr(), &mut grp, buf.as_mut_ptr(), buf.len(), &mut out) };
     if r != 0 {
         return Err(io::Error::from_raw_os_error(r));
     }
@@ -373,7 +372,9 @@ async fn set(st: &State, req: &Value) -> Value {
             Ok(v) => v,
             Err(_) => return refuse(format!("tunable `{key}` = {s:?}: not a number")),
         },
-        other => return refuse(format!("tunable `{key}`: `value` must be a number, got {other:?}")),
+        other => {
+            return refuse(format!("tunable `{key}`: `value` must be a number, got {other:?}"));
+        }
     };
     let mut inner = st.inner.lock().await;
     let (t, next) = match tunables::validate(&inner.cfg, key, value) {

@@ -21,10 +21,10 @@ use crate::config::Config;
 use crate::controller::Controller;
 use crate::histogram::Histogram;
 use crate::hook::{CycleRecord, CycleSink, EventRecord, event_kind};
-use crate::tunables::TunableUpdate;
-use ankle_log::queue::Consumer;
 use crate::rt::{self, RtOutcome, RtRequest};
+use crate::tunables::TunableUpdate;
 use crate::{notify, transport};
+use ankle_log::queue::Consumer;
 use ankle_msgs::{CommandFrame, SensorFrame, StatusFrame, fault, mode, services};
 use std::sync::Arc;
 use std::sync::atomic::{
@@ -133,7 +133,8 @@ pub fn run(cfg: Config, controller: Controller, opts: RunOptions) -> anyhow::Res
     let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<RtOutcome, String>>();
     let sh = shared.clone();
     let cfg2 = cfg.clone();
-    let (tun_tx, tun_rx) = ankle_log::queue::channel::<TunableUpdate>(crate::control::RING_CAPACITY);
+    let (tun_tx, tun_rx) =
+        ankle_log::queue::channel::<TunableUpdate>(crate::control::RING_CAPACITY);
     let tun_rx = cfg.control.enabled.then_some(tun_rx);
     let handle = std::thread::Builder::new()
         .name("ankled-rt".into())
@@ -315,7 +316,8 @@ fn control_thread(
             recording = rec_now;
             if let Some(r) = opts.recorder.as_mut() {
                 let name = if rec_now { "recording started" } else { "recording stopped" };
-                let ev = EventRecord::new(wake, event_kind::RECORDING, rec_now as u32, 0.0, 0.0, name);
+                let ev =
+                    EventRecord::new(wake, event_kind::RECORDING, rec_now as u32, 0.0, 0.0, name);
                 let _ = r.event(&ev);
             }
         }

@@ -89,7 +89,8 @@ fn controller_step_allocates_nothing_on_any_path() {
             for (i, &tu) in tunables::ALL.iter().enumerate() {
                 let v = tu.get(&cfg2) * if k == 1500 { 0.9 } else { 1.0 };
                 let v = if tu == Tunable::PidKd { 0.01 } else { v };
-                tx.push(TunableUpdate { id: applied + i as u64 + 1, tunable: tu, value: v }).unwrap();
+                tx.push(TunableUpdate { id: applied + i as u64 + 1, tunable: tu, value: v })
+                    .unwrap();
             }
             applied += tunables::COUNT as u64;
         }

@@ -153,12 +153,19 @@ fn refused(out: &Output) -> String {
 
 /// Walks until the listener has seen a few heel strikes with the full torque.
 fn walk_in(r: &mut Rig) {
-    r.l.until(Duration::from_secs(40), "walking", |s| s.mode == mode::RUNNING && s.heel_strikes >= 2);
+    r.l.until(Duration::from_secs(40), "walking", |s| {
+        s.mode == mode::RUNNING && s.heel_strikes >= 2
+    });
 }
 
 /// Checks `desired == f · τ_ref(phase)` exactly on every RUNNING frame of `frames`; returns how
 /// many frames carried torque.
-fn assert_fraction(frames: &[StatusFrame], reference: &ankle_core::GaitCycle, f: f64, what: &str) -> usize {
+fn assert_fraction(
+    frames: &[StatusFrame],
+    reference: &ankle_core::GaitCycle,
+    f: f64,
+    what: &str,
+) -> usize {
     let mut with_torque = 0;
     for s in frames.iter().filter(|s| s.mode == mode::RUNNING && s.torque_scale == 1.0) {
         // Before the first heel strike (and after a stop) the phase is undefined: no torque.
@@ -210,7 +217,11 @@ fn tunable_set_through_the_cli_changes_the_commands_exactly_from_the_reported_cy
     r.l.poll_for(Duration::from_millis(300));
     for c in r.l.commands.iter().filter(|c| c.mode == mode::RUNNING) {
         let expect = if c.seq < m { 7.0 * 1e-3 } else { 9.0 * 1e-3 }; // mm → m as the controller converts
-        assert_eq!(c.pretension_setpoint_m, expect, "pretension command at seq {} (set at {m})", c.seq);
+        assert_eq!(
+            c.pretension_setpoint_m, expect,
+            "pretension command at seq {} (set at {m})",
+            c.seq
+        );
     }
 }
 
@@ -222,14 +233,25 @@ fn bad_values_are_refused_naming_key_value_and_limit_and_change_nothing() {
     walk_in(&mut r);
     let before = ok_json(&ctl(&r.socket, &["get"]));
     let cases: [(&[&str], &[&str]); 6] = [
-        (&["set", "reference.torque_fraction", "1.5"], &["reference.torque_fraction", "1.5", "(0, 1]"]),
-        (&["set", "reference.torque_fraction", "nan"], &["reference.torque_fraction", "NaN", "(0, 1]"]),
+        (
+            &["set", "reference.torque_fraction", "1.5"],
+            &["reference.torque_fraction", "1.5", "(0, 1]"],
+        ),
+        (
+            &["set", "reference.torque_fraction", "nan"],
+            &["reference.torque_fraction", "NaN", "(0, 1]"],
+        ),
         (&["set", "maccepa.pretension_mm", "-3"], &["maccepa.pretension_mm", "-3", "[0, 40] mm"]),
         (&["set", "gait.contact_off_n", "60"], &["gait.contact_off_n", "60", "gait.contact_on_n"]),
-        (&["set", "pid.kq", "1"], &["unknown tunable `pid.kq`", "pid.kp_per_s", "maccepa.pretension_mm"]),
+        (
+            &["set", "pid.kq", "1"],
+            &["unknown tunable `pid.kq`", "pid.kp_per_s", "maccepa.pretension_mm"],
+        ),
         (
             &["set", "loop.rate_hz", "500"],
-            &["`loop.rate_hz` is frozen while the daemon runs; change it in the config and restart"],
+            &[
+                "`loop.rate_hz` is frozen while the daemon runs; change it in the config and restart",
+            ],
         ),
     ];
     for (args, needles) in cases {
@@ -272,7 +294,10 @@ fn status_and_record_replies_describe_the_running_loop() {
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("pid.kp_per_s") && text.contains("40.0") && text.contains("1/s"), "{text}");
+    assert!(
+        text.contains("pid.kp_per_s") && text.contains("40.0") && text.contains("1/s"),
+        "{text}"
+    );
 }
 
 /// (c) A peer that fails the credential check is refused. As root the test runs `ankled ctl` as
