@@ -62,7 +62,7 @@ def daemon(binaries: Tuple[pathlib.Path, pathlib.Path]) -> Iterator[str]:
         finally:
             for p in (p_s, p_d):
                 p.kill()
-                p.wait()
+                p.communicate()  # reaps it and closes its pipes
 
 
 def test_status_reports_the_running_loop(daemon: str) -> None:
