@@ -229,6 +229,19 @@ pub fn limit_of(cfg: &Config, t: Tunable) -> String {
     }
 }
 
+/// Re-applies a recorded PARAMETER event (`code` = tunable index, `name` = its key) to a
+/// controller: the `apply` callback of [`crate::replay::replay`], so a replay changes the
+/// controller at the same cycle the loop did.
+pub fn apply_event(
+    ctl: &mut crate::controller::Controller,
+    e: &crate::hook::EventRecord,
+) -> Result<(), String> {
+    let t = Tunable::from_index(e.code)
+        .filter(|t| t.key() == e.name_str())
+        .ok_or_else(|| format!("unknown tunable `{}` (code {})", e.name_str(), e.code))?;
+    ctl.apply_tunable(t, e.value).map(|_| ()).map_err(|err| err.to_string())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

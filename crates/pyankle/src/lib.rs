@@ -12,10 +12,14 @@ mod log;
 mod util;
 
 // --- MACCEPA and motor bindings (issue 3): `mod maccepa;` ---
+mod maccepa;
+mod motor;
 
 // --- parallel spring and cam bindings (issue 4): `mod spring;` ---
+mod spring;
 
 // --- knee bindings (issue 5): `mod knee;` ---
+mod knee;
 
 #[pymodule]
 fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -25,10 +29,14 @@ fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     gait::register(m)?;
 
     // issue 3: maccepa::register(m)?;
+    maccepa::register(m)?;
+    motor::register(m)?;
 
     // issue 4: spring::register(m)?;
+    spring::register(m)?;
 
     // issue 5: knee::register(m)?;
+    knee::register(m)?;
 
     Ok(())
 }

@@ -33,7 +33,8 @@
 //! not tuned to: with these data the peak actuator power sits at 44–46 % of the stride, where
 //! Winter's ankle torque rises sharply to its peak (−1.51 → −1.69 N·m/kg in 2 %) while the ankle
 //! is still near maximum dorsiflexion (θ̇ ≈ 0), so the lever must compress the spring quickly:
-//! `T·α̇ ≈ 130 N·m × 1.4 rad/s ≈ 180 W`, with any spring in the grid. How sharp that rise is
+//! at 45 %, `τ ≈ −129 N·m` and `φ̇ ≈ α̇ ≈ −1.4 rad/s`, so `T·φ̇ ≈ 180 W`; stiffer springs lower
+//! it only slowly (154 W at 200 kN/m, the best of the grid). How sharp that rise is
 //! depends on the data version (the paper used Winter's 2005 book data, which we do not have in
 //! that form) and on the differentiation (here a periodic cubic spline differentiated
 //! analytically; the paper does not say). The lever lengths A, B are inferred (Table 1 is
@@ -119,6 +120,8 @@ impl StrideSummary {
 /// The per-sample trajectories of one stride (see the module docs). SI units.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MaccepaStride {
+    /// Stride duration (the period of every trajectory), s.
+    pub stride_s: f64,
     /// Time since heel strike, s.
     pub time_s: Vec<f64>,
     /// Ankle angle `θ`, rad; velocity `θ̇`, rad/s; desired torque `τ`, N·m (from the gait).
@@ -200,8 +203,13 @@ impl Buffers {
 /// Fills `buf` for one actuator state and returns the summary.
 fn analyse(at: &MaccepaAt, inp: &Input, buf: &mut Buffers) -> Result<StrideSummary, StrideError> {
     let mut unreachable = 0;
+    let mut prev = 0.0;
     for i in 0..inp.tau.len() {
-        let (a, ok) = at.inverse_clipped(inp.tau[i]);
+        let (a, ok) = match at.inverse_near(inp.tau[i], prev) {
+            Ok(a) => (a, true),
+            Err(_) => at.inverse_clipped(inp.tau[i]),
+        };
+        prev = a;
         buf.alpha[i] = a;
         buf.reach[i] = ok;
         if !ok {
@@ -263,6 +271,7 @@ impl Maccepa {
         let power = torque.iter().zip(&phi_dot).map(|(t, w)| t * w).collect();
         let direct = inp.tau.iter().zip(&inp.theta_dot).map(|(t, w)| t * w).collect();
         Ok(MaccepaStride {
+            stride_s: inp.stride_s,
             time_s: inp.time,
             theta_rad: inp.theta,
             theta_velocity_rad_s: inp.theta_dot,

@@ -26,10 +26,46 @@ from ._pyankle import (
 )
 
 # --- MACCEPA and motor (issue 3) ---
+from ._pyankle import (
+    DesignSearch,
+    Drive,
+    Maccepa,
+    MaccepaStride,
+    MotorTrajectory,
+    maccepa_design_search,
+    maccepa_stride,
+)
 
 # --- parallel spring and cam (issue 4) ---
+from ._pyankle import (
+    BenchAnalysis,
+    Cam,
+    SpringMetrics,
+    SpringOptimum,
+    bench_analysis,
+    cam_design_map,
+    degree_sweep,
+    optimize_parallel_spring,
+    parallel_spring_torque,
+    shim_correction,
+    smallest_cam_constant,
+    spring_metrics,
+    table2_rows,
+)
 
 # --- knee (issue 5) ---
+from ._pyankle import (
+    EnergyTransfer,
+    GaitStateMachine,
+    GaitStep,
+    Insole,
+    Knee,
+    KneeConfig,
+    KneeLocks,
+    LockState,
+    SensorError,
+    energy_transfer,
+)
 
 # --- live tuning client (issue 7) ---
 from .client import Client, ControlError, SetResult, Tunable
@@ -49,8 +85,38 @@ __all__ = [
     "SolverError",
     "__version__",
     # --- issue 3 names ---
+    "DesignSearch",
+    "Drive",
+    "Maccepa",
+    "MaccepaStride",
+    "MotorTrajectory",
+    "maccepa_design_search",
+    "maccepa_stride",
     # --- issue 4 names ---
+    "BenchAnalysis",
+    "Cam",
+    "SpringMetrics",
+    "SpringOptimum",
+    "bench_analysis",
+    "cam_design_map",
+    "degree_sweep",
+    "optimize_parallel_spring",
+    "parallel_spring_torque",
+    "shim_correction",
+    "smallest_cam_constant",
+    "spring_metrics",
+    "table2_rows",
     # --- issue 5 names ---
+    "EnergyTransfer",
+    "GaitStateMachine",
+    "GaitStep",
+    "Insole",
+    "Knee",
+    "KneeConfig",
+    "KneeLocks",
+    "LockState",
+    "SensorError",
+    "energy_transfer",
     # --- issue 7 client names ---
     "Client",
     "ControlError",

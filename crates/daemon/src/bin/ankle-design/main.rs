@@ -7,8 +7,10 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 // --- issue 3: `mod maccepa;` ---
+mod maccepa;
 
 // --- issue 4: `mod spring;` ---
+mod spring;
 
 #[derive(Debug, Parser)]
 #[command(name = "ankle-design", version, about = "Design tools for the ankle-knee prosthesis")]
@@ -32,8 +34,13 @@ enum Command {
         winter2009: bool,
     },
     // --- issue 3 subcommands ---
-
+    /// MACCEPA design search (Eq. 4, Fig. 3): peak actuator power over a (k, P) grid, as CSV.
+    MaccepaSearch(maccepa::SearchArgs),
     // --- issue 4 subcommands ---
+    /// Optimise the parallel spring (Eq 8, Clarabel LP) on the reference gait.
+    SpringOptimize(spring::SpringOptimizeArgs),
+    /// Check a cam (Table 3 defaults) and write its profile as CSV and/or DXF.
+    CamProfile(spring::CamProfileArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -56,8 +63,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("ankle work +{:.2} J {:.2} J net {:.2} J", w.positive, w.negative, w.net);
             Ok(())
         } // --- issue 3 dispatch ---
-
-          // --- issue 4 dispatch ---
+        Command::MaccepaSearch(args) => maccepa::run(args),
+        // --- issue 4 dispatch ---
+        Command::SpringOptimize(a) => spring::spring_optimize(a),
+        Command::CamProfile(a) => spring::cam_profile(a),
     }
 }
 
