@@ -128,7 +128,8 @@ fn frames<F: WireFrame>(c: &ChannelLog, topic: &'static str) -> Result<Vec<F>, R
         .collect()
 }
 
-fn events(log: &Log) -> Vec<EventRecord> {
+/// The `/event` channel's records, in order.
+pub fn events(log: &Log) -> Vec<EventRecord> {
     let Some(c) = log.channel("/event") else { return Vec::new() };
     (0..c.len())
         .filter_map(|i| {

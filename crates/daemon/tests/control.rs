@@ -92,6 +92,10 @@ struct Rig {
 }
 
 fn rig(name: &str) -> Rig {
+    rig_with(name, &[])
+}
+
+fn rig_with(name: &str, daemon_args: &[&str]) -> Rig {
     let inst = format!("c{}_{name}", std::process::id());
     let dir = tmp(name);
     std::fs::create_dir_all(&dir).unwrap();
@@ -108,7 +112,9 @@ fn rig(name: &str) -> Rig {
     let socket = cfg.control.socket_path_for(&inst);
     let l = Listener::new(&inst);
     let p = path.to_str().unwrap();
-    let daemon = spawn(ANKLED, &["run", "--config", p, "--instance", &inst]);
+    let mut args = vec!["run", "--config", p, "--instance", &inst];
+    args.extend_from_slice(daemon_args);
+    let daemon = spawn(ANKLED, &args);
     let sim = spawn(SIM, &["--config", p, "--instance", &inst]);
     let mut r = Rig { daemon, sim, l, cfg, socket };
     let t0 = Instant::now();
@@ -337,4 +343,50 @@ fn a_peer_outside_root_the_daemon_user_and_the_group_is_refused() {
     assert!(msg.contains("permission denied: uid 65534"), "SO_PEERCRED refusal: {msg}");
     // Root (this process) is still served.
     ok_json(&ctl(&r.socket, &["status"]));
+}
+
+/// The PARAMETER events make a tuned run replayable: the recorded walk with two live changes is
+/// reproduced bit for bit when the replay re-applies them (`tunables::apply_event`) at the cycle
+/// the loop did, and a replay that cannot re-apply them refuses instead of diverging silently.
+#[test]
+fn a_tuned_recorded_run_replays_bit_for_bit_with_the_parameter_events() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let rec_dir = tmp("replay-rec");
+    let _ = std::fs::remove_dir_all(&rec_dir);
+    std::fs::create_dir_all(&rec_dir).unwrap();
+    let mut r = rig_with("replay", &["--record", rec_dir.to_str().unwrap()]);
+    walk_in(&mut r);
+    let a = ok_json(&ctl(&r.socket, &["set", "pid.kp_per_s", "25"]));
+    r.l.poll_for(Duration::from_millis(400));
+    let b = ok_json(&ctl(&r.socket, &["set", "reference.torque_fraction", "0.6"]));
+    r.l.poll_for(Duration::from_millis(400));
+    kill(&r.daemon, libc::SIGTERM);
+    let t0 = Instant::now();
+    while r.daemon.try_wait().unwrap().is_none() {
+        assert!(t0.elapsed() < Duration::from_secs(20), "daemon did not stop");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&rec_dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+        .collect();
+    files.sort();
+    let log = ankle_log::read(&files[0]).unwrap();
+    let events = ankled::replay::events(&log);
+    let params: Vec<_> =
+        events.iter().filter(|e| e.kind == ankled::hook::event_kind::PARAMETER).collect();
+    assert_eq!(params.len(), 2, "{params:?}");
+    assert_eq!(
+        (params[0].name_str(), params[0].value, params[0].previous),
+        ("pid.kp_per_s", 25.0, 40.0)
+    );
+    assert_eq!(params[1].name_str(), "reference.torque_fraction");
+    assert!(a["applied_at_cycle"].as_u64() < b["applied_at_cycle"].as_u64());
+    let cfg = ankled::replay::recorded_config(&log).unwrap();
+    let rep = ankled::replay::replay(&log, &cfg, &mut ankled::tunables::apply_event).unwrap();
+    assert!(rep.stopped_early.is_none(), "{:?}", rep.stopped_early);
+    assert_eq!(rep.parameters_applied, 2);
+    assert!(rep.bit_exact(), "{}", rep.text());
+    assert!(ankled::replay::replay(&log, &cfg, &mut ankled::replay::no_parameters).is_err());
 }
