@@ -55,6 +55,11 @@ pub const RING_CAPACITY: usize = 8;
 pub const APPLY_TIMEOUT: Duration = Duration::from_secs(2);
 const MAX_LINE: u64 = 4096;
 
+/// The bounded wait-free SPSC ring from the control plane into the control thread.
+pub fn tunable_ring() -> (Producer<TunableUpdate>, ankle_log::queue::Consumer<TunableUpdate>) {
+    ankle_log::queue::channel(RING_CAPACITY)
+}
+
 /// The peer credentials of a Unix-socket connection (`SO_PEERCRED`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PeerCred {
