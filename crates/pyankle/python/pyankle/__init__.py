@@ -67,6 +67,9 @@ from ._pyankle import (
     energy_transfer,
 )
 
+# --- live tuning client (issue 7) ---
+from .client import Client, ControlError, SetResult, Tunable
+
 __all__ = [
     "IncompleteLogWarning",
     "Log",
@@ -114,6 +117,11 @@ __all__ = [
     "LockState",
     "SensorError",
     "energy_transfer",
+    # --- issue 7 client names ---
+    "Client",
+    "ControlError",
+    "SetResult",
+    "Tunable",
 ]
 
 del _pyankle
