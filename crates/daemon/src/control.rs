@@ -450,9 +450,14 @@ pub fn request(path: &Path, req: &Value) -> io::Result<Value> {
     use std::io::{BufRead, Write};
     let mut s = std::os::unix::net::UnixStream::connect(path)?;
     s.set_read_timeout(Some(APPLY_TIMEOUT + Duration::from_secs(3)))?;
-    s.write_all(format!("{req}\n").as_bytes())?;
+    // A refused peer gets its error line and the connection closed, possibly before the request
+    // is written: a failed write is then no error of its own, the reply still waits to be read.
+    let wrote = s.write_all(format!("{req}\n").as_bytes());
     let mut line = String::new();
     std::io::BufReader::new(s).read_line(&mut line)?;
+    if line.is_empty() {
+        wrote?;
+    }
     serde_json::from_str(&line).map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e))
 }
 

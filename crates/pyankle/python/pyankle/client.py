@@ -78,7 +78,10 @@ class Client:
             with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
                 s.settimeout(self.timeout_s)
                 s.connect(self.socket_path)
-                s.sendall(json.dumps(req, allow_nan=False).encode() + b"\n")
+                try:
+                    s.sendall(json.dumps(req, allow_nan=False).encode() + b"\n")
+                except (BrokenPipeError, ConnectionResetError):
+                    pass  # refused before the request was read: the reply waits to be read
                 buf = b""
                 while not buf.endswith(b"\n"):
                     chunk = s.recv(65536)
