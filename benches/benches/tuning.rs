@@ -25,7 +25,7 @@ fn bench(c: &mut Criterion) {
         c.bench_function(name, |bn| {
             bn.iter(|| {
                 id += 1;
-                let value = if id % 2 == 0 { a } else { b };
+                let value = if id.is_multiple_of(2) { a } else { b };
                 let _ = tx.push(TunableUpdate { id, tunable: t, value });
                 apply_updates(&mut rx, &mut ctl, &sh, None, black_box(id));
             })
