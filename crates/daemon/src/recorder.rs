@@ -69,7 +69,8 @@ impl ankle_log::Record for LogRecord {
     }
 }
 
-fn prim(k: FieldKind) -> Prim {
+/// The log's element type for a wire field's kind.
+pub fn prim(k: FieldKind) -> Prim {
     match k {
         FieldKind::F64 => Prim::F64,
         FieldKind::F32 => Prim::F32,

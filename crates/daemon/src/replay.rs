@@ -248,15 +248,7 @@ pub fn replay(
 }
 
 fn value(kind: FieldKind, b: &[u8], o: usize) -> f64 {
-    let p = match kind {
-        FieldKind::F64 => ankle_log::Prim::F64,
-        FieldKind::F32 => ankle_log::Prim::F32,
-        FieldKind::U64 => ankle_log::Prim::U64,
-        FieldKind::U32 => ankle_log::Prim::U32,
-        FieldKind::I64 => ankle_log::Prim::I64,
-        FieldKind::I32 => ankle_log::Prim::I32,
-    };
-    p.read_f64(b, o)
+    crate::recorder::prim(kind).read_f64(b, o)
 }
 
 /// A replay that refuses parameter changes (until the control plane's tunables are wired).
