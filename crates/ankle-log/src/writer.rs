@@ -126,7 +126,7 @@ pub struct RecorderStats {
     pub files: AtomicU64,
     /// True while the writer has a healthy file.
     pub healthy: AtomicBool,
-    /// True when the requested SCHED_FIFO priority was refused.
+    /// True when the requested SCHED_FIFO priority was refused (set before [`spawn`] returns).
     pub no_priority: AtomicBool,
 }
 
@@ -323,10 +323,13 @@ pub fn spawn<R: Record>(
     let first = st.open()?;
     let stop = Arc::new(AtomicBool::new(false));
     let stop2 = stop.clone();
+    // The thread sets its own priority; wait for that so the caller can warn at start.
+    let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel::<()>(1);
     let join = std::thread::Builder::new()
         .name("ankle-recorder".into())
-        .spawn(move || run(st, first, rx, stop2))
+        .spawn(move || run(st, first, rx, stop2, ready_tx))
         .map_err(|e| RecorderError::Thread(e.to_string()))?;
+    let _ = ready_rx.recv();
     Ok((
         RecorderHandle { tx, stats: stats.clone() },
         RecorderThread { stop, join: Some(join), stats },
@@ -344,12 +347,14 @@ fn run<R: Record>(
     first: Open,
     mut rx: Consumer<R>,
     stop: Arc<AtomicBool>,
+    ready: std::sync::mpsc::SyncSender<()>,
 ) -> Result<Vec<PathBuf>, RecorderError> {
     if let Some(p) = st.cfg.fifo_priority
         && !set_fifo(p)
     {
         st.stats.no_priority.store(true, Ordering::Relaxed);
     }
+    let _ = ready.send(());
     let mut cur = Some(first);
     let mut buf = Vec::with_capacity(8192);
     let mut last_flush = Instant::now();

@@ -297,3 +297,21 @@ fn a_full_disk_drops_and_counts_and_keeps_what_was_flushed() {
     let log = log.unwrap();
     assert!(log.message_count() > 1000);
 }
+
+/// A refused writer priority is known when `spawn` returns, so the daemon can warn at start.
+/// Priority 0 is outside SCHED_FIFO's 1..=99 on Linux, so even root is refused (EINVAL).
+#[test]
+fn a_refused_writer_priority_is_reported_before_spawn_returns() {
+    use std::sync::atomic::Ordering::Relaxed;
+    let dir = tempdir("prio");
+    let mut cfg = RecorderConfig::new(&dir, "prio");
+    cfg.fifo_priority = Some(0);
+    let (h, th) = ankle_log::spawn::<Rec>(cfg, channels(), meta()).unwrap();
+    assert!(h.stats().no_priority.load(Relaxed), "refusal not reported by the time spawn returned");
+    th.stop().unwrap();
+
+    let cfg = RecorderConfig::new(&dir, "plain");
+    let (h, th) = ankle_log::spawn::<Rec>(cfg, channels(), meta()).unwrap();
+    assert!(!h.stats().no_priority.load(Relaxed), "no priority asked, none refused");
+    th.stop().unwrap();
+}

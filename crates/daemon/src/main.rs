@@ -172,8 +172,21 @@ fn main() -> ExitCode {
                     .map_or(0, |d| d.as_secs());
                 rc.prefix = format!("{}-{start_s}", rc.prefix);
                 let md = ankled::recorder::session_metadata(&merged, &cfg.instance.name);
+                let priority = rc.fifo_priority;
                 match ankled::recorder::RecorderSink::start(rc, md) {
-                    Ok((s, w)) => (Some(Box::new(s) as Box<dyn ankled::hook::CycleSink>), Some(w)),
+                    Ok((s, w)) => {
+                        if let Some(p) = priority
+                            && s.stats().no_priority.load(std::sync::atomic::Ordering::Relaxed)
+                        {
+                            eprintln!(
+                                "ankled: warning: recorder.sched_fifo_priority {p} refused: the \
+                                 writer runs SCHED_OTHER, so a busy machine can stretch the loss \
+                                 on a crash past recorder.flush_ms; grant CAP_SYS_NICE or \
+                                 LimitRTPRIO"
+                            );
+                        }
+                        (Some(Box::new(s) as Box<dyn ankled::hook::CycleSink>), Some(w))
+                    }
                     Err(e) => {
                         eprintln!("ankled: recorder: {e}");
                         return ExitCode::FAILURE;

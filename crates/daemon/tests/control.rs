@@ -8,78 +8,20 @@
 //! `τ_ref` is the scaled reference built here from the same configuration. So the frame sequence
 //! number at which `f` changes is observable exactly.
 
-use ankle_msgs::{CommandFrame, StatusFrame, mode, services};
+use ankle_msgs::{StatusFrame, mode};
 use ankled::config::Config;
 use ankled::controller::Controller;
-use ankled::transport;
 use serde_json::Value;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
-use std::sync::Mutex;
+use std::process::{Child, Command, Output};
 use std::time::{Duration, Instant};
 
-static SERIAL: Mutex<()> = Mutex::new(());
-
-const ANKLED: &str = env!("CARGO_BIN_EXE_ankled");
-const SIM: &str = env!("CARGO_BIN_EXE_ankle-sim");
+mod common;
+use common::{ANKLED, Listener, SIM, kill, serial, spawn, stderr_of};
 
 fn tmp(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("ankled-ctltest-{}-{name}", std::process::id()))
-}
-
-fn spawn(bin: &str, args: &[&str]) -> Child {
-    Command::new(bin)
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
-}
-
-fn kill(c: &Child, sig: i32) {
-    // SAFETY: kill(2) on our own child.
-    unsafe { libc::kill(c.id() as libc::pid_t, sig) };
-}
-
-struct Listener {
-    _node: iceoryx2::node::Node<transport::Svc>,
-    st: iceoryx2::port::subscriber::Subscriber<transport::Svc, StatusFrame, ()>,
-    cmd: iceoryx2::port::subscriber::Subscriber<transport::Svc, CommandFrame, ()>,
-    status: Vec<StatusFrame>,
-    commands: Vec<CommandFrame>,
-}
-
-impl Listener {
-    fn new(inst: &str) -> Self {
-        let node = transport::node(&format!("listener_{inst}")).unwrap();
-        let st = transport::subscriber::<StatusFrame>(&node, inst, services::STATUS).unwrap();
-        let cmd = transport::subscriber::<CommandFrame>(&node, inst, services::COMMAND).unwrap();
-        Self { _node: node, st, cmd, status: vec![], commands: vec![] }
-    }
-    fn poll(&mut self) {
-        transport::drain(&self.st, |f| self.status.push(*f));
-        transport::drain(&self.cmd, |f| self.commands.push(*f));
-    }
-    fn poll_for(&mut self, d: Duration) {
-        let t0 = Instant::now();
-        while t0.elapsed() < d {
-            self.poll();
-            std::thread::sleep(Duration::from_millis(2));
-        }
-    }
-    fn until(&mut self, limit: Duration, what: &str, pred: impl Fn(&StatusFrame) -> bool) {
-        let t0 = Instant::now();
-        loop {
-            self.poll();
-            if self.status.last().is_some_and(&pred) {
-                return;
-            }
-            assert!(t0.elapsed() < limit, "timed out waiting for {what}: {:?}", self.status.last());
-            std::thread::sleep(Duration::from_millis(2));
-        }
-    }
 }
 
 /// Daemon + simulator + listener; the control socket in a temp directory.
@@ -122,9 +64,7 @@ fn rig_with(name: &str, daemon_args: &[&str]) -> Rig {
         if t0.elapsed() > Duration::from_secs(20) || r.daemon.try_wait().unwrap().is_some() {
             kill(&r.daemon, libc::SIGKILL);
             let _ = r.daemon.wait();
-            let mut err = String::new();
-            use std::io::Read;
-            let _ = r.daemon.stderr.take().unwrap().read_to_string(&mut err);
+            let err = stderr_of(&mut r.daemon);
             panic!("no control socket at {:?}; daemon stderr: {err}", r.socket);
         }
         std::thread::sleep(Duration::from_millis(10));
@@ -187,7 +127,7 @@ fn assert_fraction(
 
 #[test]
 fn tunable_set_through_the_cli_changes_the_commands_exactly_from_the_reported_cycle() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = serial();
     let mut r = rig("set");
     let reference = Controller::new(&r.cfg).unwrap().reference().clone();
     walk_in(&mut r);
@@ -233,7 +173,7 @@ fn tunable_set_through_the_cli_changes_the_commands_exactly_from_the_reported_cy
 
 #[test]
 fn bad_values_are_refused_naming_key_value_and_limit_and_change_nothing() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = serial();
     let mut r = rig("bad");
     let reference = Controller::new(&r.cfg).unwrap().reference().clone();
     walk_in(&mut r);
@@ -280,7 +220,7 @@ fn bad_values_are_refused_naming_key_value_and_limit_and_change_nothing() {
 
 #[test]
 fn status_and_record_replies_describe_the_running_loop() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = serial();
     let mut r = rig("status");
     walk_in(&mut r);
     let st = ok_json(&ctl(&r.socket, &["status"]));
@@ -312,7 +252,7 @@ fn status_and_record_replies_describe_the_running_loop() {
 /// as root, the same policy is checked on a socketpair in `control::tests` (unit tests).
 #[test]
 fn a_peer_outside_root_the_daemon_user_and_the_group_is_refused() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = serial();
     // SAFETY: no preconditions.
     if unsafe { libc::getuid() } != 0 || !Path::new("/usr/bin/setpriv").exists() {
         eprintln!("not root or no setpriv: the credential policy is tested in control::tests only");
@@ -350,7 +290,7 @@ fn a_peer_outside_root_the_daemon_user_and_the_group_is_refused() {
 /// the loop did, and a replay that cannot re-apply them refuses instead of diverging silently.
 #[test]
 fn a_tuned_recorded_run_replays_bit_for_bit_with_the_parameter_events() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = serial();
     let rec_dir = tmp("replay-rec");
     let _ = std::fs::remove_dir_all(&rec_dir);
     std::fs::create_dir_all(&rec_dir).unwrap();

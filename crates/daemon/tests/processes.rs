@@ -16,13 +16,10 @@ use ankled::walk::{WalkOptions, run_and_record, score};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
-use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-static SERIAL: Mutex<()> = Mutex::new(());
-
-const ANKLED: &str = env!("CARGO_BIN_EXE_ankled");
-const SIM: &str = env!("CARGO_BIN_EXE_ankle-sim");
+mod common;
+use common::{ANKLED, Listener, SIM, kill, serial, spawn, wait_exit};
 
 fn instance(name: &str) -> String {
     format!("t{}_{name}", std::process::id())
@@ -32,94 +29,6 @@ fn config_file(name: &str, toml: &str) -> PathBuf {
     let p = std::env::temp_dir().join(format!("ankled-test-{}-{name}.toml", std::process::id()));
     std::fs::File::create(&p).unwrap().write_all(toml.as_bytes()).unwrap();
     p
-}
-
-fn spawn(bin: &str, args: &[&str]) -> Child {
-    Command::new(bin)
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
-}
-
-fn kill(c: &Child, sig: i32) {
-    // SAFETY: kill(2) on our own child.
-    unsafe { libc::kill(c.id() as libc::pid_t, sig) };
-}
-
-fn wait_exit(c: &mut Child, within: Duration) -> Option<i32> {
-    let t0 = Instant::now();
-    while t0.elapsed() < within {
-        if let Some(s) = c.try_wait().unwrap() {
-            return s.code();
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    kill(c, libc::SIGKILL);
-    let _ = c.wait();
-    None
-}
-
-/// The third process: subscribed to `command` and `status`.
-struct Listener {
-    _node: iceoryx2::node::Node<transport::Svc>,
-    st: iceoryx2::port::subscriber::Subscriber<transport::Svc, StatusFrame, ()>,
-    cmd: iceoryx2::port::subscriber::Subscriber<transport::Svc, CommandFrame, ()>,
-    status: Vec<StatusFrame>,
-    commands: Vec<CommandFrame>,
-}
-
-impl Listener {
-    fn new(inst: &str) -> Self {
-        let node = transport::node(&format!("listener_{inst}")).unwrap();
-        let st = transport::subscriber::<StatusFrame>(&node, inst, services::STATUS).unwrap();
-        let cmd = transport::subscriber::<CommandFrame>(&node, inst, services::COMMAND).unwrap();
-        Self { _node: node, st, cmd, status: vec![], commands: vec![] }
-    }
-    fn poll_for(&mut self, d: Duration) {
-        let t0 = Instant::now();
-        while t0.elapsed() < d {
-            self.poll();
-            std::thread::sleep(Duration::from_millis(2));
-        }
-    }
-    fn poll(&mut self) {
-        transport::drain(&self.st, |f| self.status.push(*f));
-        transport::drain(&self.cmd, |f| self.commands.push(*f));
-    }
-    /// Polls while waiting for `c` to exit (so no frame is lost to a full buffer).
-    fn wait_exit(&mut self, c: &mut Child, within: Duration) -> Option<i32> {
-        let t0 = Instant::now();
-        while t0.elapsed() < within {
-            self.poll();
-            if let Some(s) = c.try_wait().unwrap() {
-                self.poll();
-                return s.code();
-            }
-            std::thread::sleep(Duration::from_millis(2));
-        }
-        kill(c, libc::SIGKILL);
-        let _ = c.wait();
-        None
-    }
-    /// Polls until `pred` holds for the newest status, or panics after `limit`.
-    fn until(&mut self, limit: Duration, what: &str, pred: impl Fn(&StatusFrame) -> bool) {
-        let t0 = Instant::now();
-        loop {
-            self.poll();
-            if self.status.last().is_some_and(&pred) {
-                return;
-            }
-            assert!(
-                t0.elapsed() < limit,
-                "timed out waiting for {what}; last status {:?}",
-                self.status.last()
-            );
-            std::thread::sleep(Duration::from_millis(2));
-        }
-    }
 }
 
 /// Daemon + simulator + listener on config text `toml`.
@@ -173,7 +82,7 @@ fn walk_opts(name: &str, toml: &str, strides: u64) -> (WalkOptions, Config) {
 
 #[test]
 fn end_to_end_walk_detects_every_stride_locks_on_schedule_and_tracks_torque() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = serial();
     // The fast motor (Fig. 6's 200 W, 14:1) is not velocity-saturated, so the tracking bound
     // below is that of the loop, not of the motor; its driver needs up to ≈ 90 A.
     let toml = "[motor]\nchoice = \"ec4pole30_14\"\n[safety]\nmotor_current_max_a = 150.0\n";
@@ -204,7 +113,7 @@ fn end_to_end_walk_detects_every_stride_locks_on_schedule_and_tracks_torque() {
 
 #[test]
 fn killed_simulator_puts_the_daemon_in_the_safe_state_within_stale_cycles_plus_two() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = serial();
     let mut r = rig(
         "kill",
         "[safety]\nstale_cycles = 20\nclear = \"auto\"\nclear_after_healthy_ms = 100.0\nmax_auto_clears = 100\n",
@@ -233,7 +142,7 @@ fn killed_simulator_puts_the_daemon_in_the_safe_state_within_stale_cycles_plus_t
 }
 
 fn injected(name: &str, inject: &str, expect_bit: u32) {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = serial();
     let mut r = rig(name, "[safety]\nclear = \"never\"\n", &["--inject", inject]);
     r.l.until(Duration::from_secs(20), "the safe state", |s| {
         s.latched_fault_bits & expect_bit != 0
@@ -279,7 +188,7 @@ fn driver_fault_latches_the_safe_state() {
 
 #[test]
 fn bad_config_exits_2_naming_the_key_and_starts_nothing() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = serial();
     for (name, toml, key) in [
         ("badrate", "[loop]\nrate_hz = 5.0\n", "loop.rate_hz"),
         ("badkey", "[pid]\nkp = 3.0\n", "pid.kp"),
@@ -306,7 +215,7 @@ fn bad_config_exits_2_naming_the_key_and_starts_nothing() {
 
 #[test]
 fn sigterm_mid_stride_fades_the_torque_out_and_exits_cleanly() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = serial();
     // A generous stale limit: a scheduling stall of the VM must not end the fade early.
     let mut r = rig("term", "[safety]\nstale_cycles = 200\n", &[]);
     // Mid-stance of a tracked stride: the desired torque is large.
@@ -336,7 +245,7 @@ fn sigterm_mid_stride_fades_the_torque_out_and_exits_cleanly() {
 
 #[test]
 fn second_sigterm_exits_at_once_in_the_safe_state() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = serial();
     let mut r = rig("term2", "[safety]\nstale_cycles = 200\n", &[]);
     r.l.until(Duration::from_secs(20), "running", |s| {
         s.mode == mode::RUNNING && s.heel_strikes >= 1
@@ -366,7 +275,7 @@ fn second_sigterm_exits_at_once_in_the_safe_state() {
 
 #[test]
 fn notify_protocol_ready_watchdog_status_stopping_on_a_socket_the_test_creates() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = serial();
     use std::os::unix::net::UnixDatagram;
     let path = std::env::temp_dir().join(format!("ankled-notify-{}.sock", std::process::id()));
     let _ = std::fs::remove_file(&path);

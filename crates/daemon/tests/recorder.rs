@@ -10,56 +10,17 @@ use ankled::recorder::frame_from_bytes;
 use ankled::replay::{no_parameters, recorded_config, replay};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::Mutex;
-use std::time::{Duration, Instant};
+use std::process::{Child, Command};
+use std::time::Duration;
 
-static SERIAL: Mutex<()> = Mutex::new(());
-
-const ANKLED: &str = env!("CARGO_BIN_EXE_ankled");
-const SIM: &str = env!("CARGO_BIN_EXE_ankle-sim");
+mod common;
+use common::{ANKLED, SIM, kill, serial, spawn, stderr_of, wait_exit};
 
 fn tempdir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("ankled-rec-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-fn spawn(bin: &str, args: &[&str]) -> Child {
-    Command::new(bin)
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
-}
-
-fn kill(c: &Child, sig: i32) {
-    // SAFETY: kill(2) on our own child.
-    unsafe { libc::kill(c.id() as libc::pid_t, sig) };
-}
-
-fn wait_exit(c: &mut Child, within: Duration) -> Option<i32> {
-    let t0 = Instant::now();
-    while t0.elapsed() < within {
-        if let Some(s) = c.try_wait().unwrap() {
-            return s.code();
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    kill(c, libc::SIGKILL);
-    let _ = c.wait();
-    None
-}
-
-fn stderr_of(c: &mut Child) -> String {
-    let mut s = String::new();
-    if let Some(mut e) = c.stderr.take() {
-        let _ = std::io::Read::read_to_string(&mut e, &mut s);
-    }
-    s
 }
 
 /// Starts the daemon (recording into `dir`) and the simulator for `strides` strides.
@@ -98,7 +59,7 @@ fn first_file(dir: &Path) -> PathBuf {
 
 #[test]
 fn a_recorded_walk_replays_bit_for_bit_and_a_changed_gain_is_reported() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = serial();
     let dir = tempdir("replay");
     let (mut daemon, mut sim, _) = start("replay", &dir, 3, "");
     assert_eq!(wait_exit(&mut sim, Duration::from_secs(60)), Some(0), "{}", stderr_of(&mut sim));
@@ -160,7 +121,7 @@ fn a_recorded_walk_replays_bit_for_bit_and_a_changed_gain_is_reported() {
 
 #[test]
 fn a_sigkilled_daemon_loses_at_most_100_ms_and_recover_completes_the_file() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = serial();
     let dir = tempdir("kill");
     let (mut daemon, mut sim, _) = start("kill", &dir, 10, "");
     std::thread::sleep(Duration::from_millis(2500));
@@ -214,7 +175,7 @@ fn walk_counts(name: &str, dir: &Path) -> (u64, u64, u64) {
 /// judged against a run on a healthy disk in the same test (the VM's steal time varies).
 #[test]
 fn a_full_disk_drops_records_and_the_loop_keeps_its_timing() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = serial();
     let healthy = tempdir("healthy");
     let (c0, o0, d0) = walk_counts("healthy", &healthy);
     let dir = tempdir("full");
