@@ -347,17 +347,22 @@ pub struct Sim {
     pub angle_noise_deg: f64,
 }
 
+/// `text` parsed and merged over the embedded default (unknown keys are refused by `merge`).
+fn merged_table(text: &str) -> Result<toml::Table, ConfigError> {
+    let mut base: toml::Table = DEFAULT_TOML.parse().map_err(|e: toml::de::Error| {
+        ConfigError::Syntax { message: format!("embedded default: {e}") }
+    })?;
+    let over: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| ConfigError::Syntax { message: e.to_string() })?;
+    merge(&mut base, over, "")?;
+    Ok(base)
+}
+
 impl Config {
     /// Parses `text`, merged over the embedded default, and validates it.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
-        let mut base: toml::Table = DEFAULT_TOML.parse().map_err(|e: toml::de::Error| {
-            ConfigError::Syntax { message: format!("embedded default: {e}") }
-        })?;
-        let over: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| ConfigError::Syntax { message: e.to_string() })?;
-        merge(&mut base, over, "")?;
-        let value = toml::Value::Table(base);
+        let value = toml::Value::Table(merged_table(text)?);
         let cfg: Config = serde_path_to_error::deserialize(value).map_err(|e| {
             let key = e.path().to_string();
             ConfigError::Key { key, message: e.into_inner().to_string() }
@@ -378,14 +383,8 @@ impl Config {
     /// `text` merged over the embedded default, as TOML text: the complete configuration a run
     /// used, self-contained (stored in each log file so a replay rebuilds the same controller).
     pub fn merged_toml(text: &str) -> Result<String, ConfigError> {
-        let mut base: toml::Table = DEFAULT_TOML.parse().map_err(|e: toml::de::Error| {
-            ConfigError::Syntax { message: format!("embedded default: {e}") }
-        })?;
-        let over: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| ConfigError::Syntax { message: e.to_string() })?;
-        merge(&mut base, over, "")?;
-        toml::to_string(&base).map_err(|e| ConfigError::Syntax { message: e.to_string() })
+        toml::to_string(&merged_table(text)?)
+            .map_err(|e| ConfigError::Syntax { message: e.to_string() })
     }
 
     /// The embedded default.

@@ -39,21 +39,37 @@ pub enum LogRecord {
     Event(EventRecord),
 }
 
-/// The bytes of a plain-data `#[repr(C)]` value.
-fn bytes_of<T: Copy>(v: &T) -> &[u8] {
-    // SAFETY: callers pass frames whose fields cover them without padding (`ankle_msgs`
-    // asserts it for the wire frames; EventRecord is 80 bytes of 8 + 4 + 4 + 8 + 8 + 48).
+/// Plain `#[repr(C)]` data: numeric fields (and arrays of them) that tile the type without
+/// padding, so that its bytes are all initialised and every bit pattern is a valid value.
+///
+/// # Safety
+/// Implement only for such types. The wire frames qualify (`ankle_msgs` asserts at compile time
+/// that their fields tile them); [`EventRecord`] is asserted below.
+pub unsafe trait Plain: Copy {}
+// SAFETY: see the trait docs; `ankle_msgs::wire_frame!` asserts the tiling of each frame.
+unsafe impl Plain for SensorFrame {}
+// SAFETY: as above.
+unsafe impl Plain for CommandFrame {}
+// SAFETY: as above.
+unsafe impl Plain for StatusFrame {}
+// SAFETY: EventRecord is repr(C) with fields 8 + 4 + 4 + 8 + 8 + 48 = 80 bytes (asserted here).
+unsafe impl Plain for EventRecord {}
+const _: () = assert!(std::mem::size_of::<EventRecord>() == 8 + 4 + 4 + 8 + 8 + 48);
+
+/// The bytes of a plain-data value.
+fn bytes_of<T: Plain>(v: &T) -> &[u8] {
+    // SAFETY: `Plain` types have no padding, so all `size_of::<T>()` bytes are initialised.
     unsafe { std::slice::from_raw_parts((v as *const T).cast::<u8>(), std::mem::size_of::<T>()) }
 }
 
-/// A wire frame from its recorded bytes (`None` if the size differs).
-pub fn frame_from_bytes<F: WireFrame>(b: &[u8]) -> Option<F> {
-    if b.len() != F::SIZE {
+/// A plain-data value (a wire frame or an [`EventRecord`]) from its recorded bytes (`None` if
+/// the size differs).
+pub fn frame_from_bytes<T: Plain>(b: &[u8]) -> Option<T> {
+    if b.len() != std::mem::size_of::<T>() {
         return None;
     }
-    // SAFETY: F is `#[repr(C)]` with only numeric fields covering it without gaps
-    // (`WireFrame::FIELDS`), so every bit pattern is a valid F; read_unaligned needs no alignment.
-    Some(unsafe { std::ptr::read_unaligned(b.as_ptr().cast::<F>()) })
+    // SAFETY: every bit pattern is a valid `Plain` value; read_unaligned needs no alignment.
+    Some(unsafe { std::ptr::read_unaligned(b.as_ptr().cast::<T>()) })
 }
 
 impl ankle_log::Record for LogRecord {

@@ -115,7 +115,10 @@ pub fn recorded_config(log: &Log) -> Result<Config, ReplayError> {
     Ok(Config::from_toml_str(text)?)
 }
 
-fn frames<F: WireFrame>(c: &ChannelLog, topic: &'static str) -> Result<Vec<F>, ReplayError> {
+fn frames<F: WireFrame + crate::recorder::Plain>(
+    c: &ChannelLog,
+    topic: &'static str,
+) -> Result<Vec<F>, ReplayError> {
     (0..c.len())
         .map(|i| {
             frame_from_bytes::<F>(c.body(i)).ok_or(ReplayError::FrameSize {
@@ -131,16 +134,7 @@ fn frames<F: WireFrame>(c: &ChannelLog, topic: &'static str) -> Result<Vec<F>, R
 /// The `/event` channel's records, in order.
 pub fn events(log: &Log) -> Vec<EventRecord> {
     let Some(c) = log.channel("/event") else { return Vec::new() };
-    (0..c.len())
-        .filter_map(|i| {
-            let b = c.body(i);
-            if b.len() != std::mem::size_of::<EventRecord>() {
-                return None;
-            }
-            // SAFETY: EventRecord is repr(C) plain numeric data, 80 bytes without padding.
-            Some(unsafe { std::ptr::read_unaligned(b.as_ptr().cast::<EventRecord>()) })
-        })
-        .collect()
+    (0..c.len()).filter_map(|i| frame_from_bytes::<EventRecord>(c.body(i))).collect()
 }
 
 /// How a replay re-applies a recorded parameter change to the controller.
