@@ -111,27 +111,39 @@ fn end_to_end_walk_detects_every_stride_locks_on_schedule_and_tracks_torque() {
     assert!(s.actuator.rms_pct < 15.0, "{s}");
 }
 
-#[test]
-fn killed_simulator_puts_the_daemon_in_the_safe_state_within_stale_cycles_plus_two() {
+/// Kills the simulator mid-walk and checks, as a third process sees it, that every command from
+/// the `stale_cycles`-th cycle after the one that answered the last sensor frame is the safe
+/// state (motor held, safe locks), and that the fault is latched and reported.
+///
+/// The daemon cannot know the driver died before its sensor frames stop arriving, so "within
+/// N cycles" counts from the last frame: the supervisor flags the frame stale in the
+/// `stale_cycles`-th cycle without a new sequence (`safety` unit test
+/// `a_repeated_sequence_is_stale_after_exactly_stale_cycles`) and the command of that same
+/// cycle is already safe.
+fn killed_simulator_is_safe_within(name: &str, stale_cycles: u32) {
     let _g = serial();
     let mut r = rig(
-        "kill",
-        "[safety]\nstale_cycles = 20\nclear = \"auto\"\nclear_after_healthy_ms = 100.0\nmax_auto_clears = 100\n",
+        name,
+        &format!(
+            "[safety]\nstale_cycles = {stale_cycles}\nclear = \"auto\"\n\
+             clear_after_healthy_ms = 100.0\nmax_auto_clears = 1000\n"
+        ),
         &[],
     );
-    r.l.until(Duration::from_secs(20), "a heel strike", |s| {
+    r.l.until(Duration::from_secs(30), "a heel strike", |s| {
         s.mode == mode::RUNNING && s.heel_strikes >= 2
     });
     kill(&r.sim, libc::SIGKILL);
     let _ = r.sim.wait();
     r.l.poll_for(Duration::from_millis(400));
-    let n = r.cfg.safety.stale_cycles as u64;
+    let n = u64::from(stale_cycles);
     let last_sensor = r.l.commands.iter().map(|c| c.sensor_seq).max().unwrap();
     let c0 = r.l.commands.iter().find(|c| c.sensor_seq == last_sensor).unwrap().seq;
-    let after: Vec<&CommandFrame> = r.l.commands.iter().filter(|c| c.seq >= c0 + n + 2).collect();
+    let after: Vec<&CommandFrame> = r.l.commands.iter().filter(|c| c.seq >= c0 + n).collect();
     assert!(after.len() > 100, "the daemon keeps publishing after the simulator died");
+    assert_eq!(after[0].seq, c0 + n, "the listener saw the cycle the fault is due in");
     for c in &after {
-        assert_eq!(c.mode, mode::SAFE, "command {} (last sensor at command {c0})", c.seq);
+        assert_eq!(c.mode, mode::SAFE, "command {} (last sensor frame at command {c0})", c.seq);
         assert_eq!(c.motor_velocity_rad_s, 0.0, "motor held");
         assert_eq!((c.wa_lock_cmd, c.et_lock_cmd), (lock::LOCKED, lock::UNLOCKED), "safe locks");
     }
@@ -139,6 +151,19 @@ fn killed_simulator_puts_the_daemon_in_the_safe_state_within_stale_cycles_plus_t
     assert!(st.latched_fault_bits & fault::STALE_SENSOR != 0, "stale reported: {st:?}");
     kill(&r.daemon, libc::SIGTERM);
     assert_eq!(wait_exit(&mut r.daemon, Duration::from_secs(5)), Some(0));
+}
+
+/// The issue's figure: safe within 2 cycles of the last frame. A window this short trips on
+/// this VM's scheduling stalls while walking, so the walk-in runs with `clear = "auto"`.
+#[test]
+fn killed_simulator_puts_the_daemon_in_the_safe_state_within_2_cycles_of_its_last_frame() {
+    killed_simulator_is_safe_within("kill2", 2);
+}
+
+/// The same with the default's 20-cycle window (the VM-tolerant setting).
+#[test]
+fn killed_simulator_puts_the_daemon_in_the_safe_state_within_stale_cycles_of_its_last_frame() {
+    killed_simulator_is_safe_within("kill20", 20);
 }
 
 fn injected(name: &str, inject: &str, expect_bit: u32) {
