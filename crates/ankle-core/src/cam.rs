@@ -571,11 +571,8 @@ fn write_file(
     path: &std::path::Path,
     body: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
 ) -> Result<(), ExportError> {
-    let err = |source| ExportError::Io { path: path.display().to_string(), source };
-    let f = std::fs::File::create(path).map_err(err)?;
-    let mut w = std::io::BufWriter::new(f);
-    body(&mut w).map_err(err)?;
-    w.flush().map_err(err)
+    crate::export::write_file_atomically(path, body)
+        .map_err(|source| ExportError::Io { path: path.display().to_string(), source })
 }
 
 /// The smallest constant c (m²) whose cam meets both checks of Eq 27 over the range with a

@@ -29,6 +29,7 @@
 //! Klute & Devasia 2015, "Nonlinear Passive Cam-Based Springs for Powered Ankle Prostheses",
 //! J. Med. Devices 9:011007 (parallel spring, cam).
 
+pub mod export;
 pub mod gait;
 pub mod interp;
 

@@ -6,6 +6,7 @@
 use ankle_core::GaitCycle;
 use ankle_core::maccepa::{self, MAX_GRID_POINTS};
 use anyhow::{Context, bail};
+use std::io::Write;
 use std::path::PathBuf;
 
 /// Options of `maccepa-search`.
@@ -75,7 +76,8 @@ pub fn run(a: SearchArgs) -> anyhow::Result<()> {
     let d = maccepa::design_search(&g, a.lever_mm * 1e-3, a.linkage_mm * 1e-3, &ks, &ps)?;
     let csv = d.to_csv();
     match &a.out {
-        Some(p) => std::fs::write(p, csv).with_context(|| format!("writing {}", p.display()))?,
+        Some(p) => ankle_core::export::write_file_atomically(p, |w| w.write_all(csv.as_bytes()))
+            .with_context(|| format!("writing {}", p.display()))?,
         None => print!("{csv}"),
     }
     eprintln!(
