@@ -462,8 +462,9 @@ impl fmt::Display for WalkSummary {
         }
         write!(
             f,
-            "daemon: {} safe-state episodes while walking{}; final mode {}, exit code {}, status frames lost {}",
+            "daemon: {} safe-state episode{} while walking{}; final mode {}, exit code {}, status frames lost {}",
             self.safe_episodes,
+            if self.safe_episodes == 1 { "" } else { "s" },
             if names.is_empty() { String::new() } else { format!(" ({names})") },
             mode_name(self.final_mode),
             self.daemon_exit.map_or("?".to_string(), |c| c.to_string()),
