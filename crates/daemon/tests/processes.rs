@@ -160,10 +160,10 @@ fn killed_simulator_puts_the_daemon_in_the_safe_state_within_2_cycles_of_its_las
     killed_simulator_is_safe_within("kill2", 2);
 }
 
-/// The same with the default's 20-cycle window (the VM-tolerant setting).
+/// The same with the embedded default's window (the VM-tolerant setting, `configs/default.toml`).
 #[test]
-fn killed_simulator_puts_the_daemon_in_the_safe_state_within_stale_cycles_of_its_last_frame() {
-    killed_simulator_is_safe_within("kill20", 20);
+fn killed_simulator_puts_the_daemon_in_the_safe_state_within_the_default_stale_window() {
+    killed_simulator_is_safe_within("killdef", Config::default_config().safety.stale_cycles);
 }
 
 fn injected(name: &str, inject: &str, expect_bit: u32) {
