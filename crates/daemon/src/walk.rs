@@ -116,7 +116,11 @@ pub struct WalkSummary {
     pub daemon_exit: Option<i32>,
 }
 
-fn spawn(bin: &PathBuf, args: &[String]) -> std::io::Result<Child> {
+/// Starts `bin` with stdin and stdout closed and stderr piped (the walk and the process tests).
+pub fn spawn<S: AsRef<std::ffi::OsStr>>(
+    bin: impl AsRef<std::ffi::OsStr>,
+    args: &[S],
+) -> std::io::Result<Child> {
     Command::new(bin)
         .args(args)
         .stdin(Stdio::null())

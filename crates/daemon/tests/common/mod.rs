@@ -8,7 +8,7 @@
 
 use ankle_msgs::{CommandFrame, StatusFrame, services};
 use ankled::transport;
-use std::process::{Child, Command, Stdio};
+use std::process::Child;
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
@@ -26,19 +26,10 @@ pub fn serial() -> MutexGuard<'static, ()> {
 
 /// Starts `bin` with stdin and stdout closed and stderr piped (read it with [`stderr_of`]).
 pub fn spawn(bin: &str, args: &[&str]) -> Child {
-    Command::new(bin)
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap_or_else(|e| panic!("cannot start {bin}: {e}"))
+    ankled::walk::spawn(bin, args).unwrap_or_else(|e| panic!("cannot start {bin}: {e}"))
 }
 
-pub fn kill(c: &Child, sig: i32) {
-    // SAFETY: kill(2) on our own child.
-    unsafe { libc::kill(c.id() as libc::pid_t, sig) };
-}
+pub use ankled::walk::signal as kill;
 
 /// Waits up to `within` for `c` to exit and returns its exit code; SIGKILLs it and returns
 /// `None` when it does not exit in time.
