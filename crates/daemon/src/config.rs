@@ -147,6 +147,11 @@ pub struct LoopConfig {
     pub mlockall: bool,
     /// CPU the control thread is pinned to; -1 = no affinity.
     pub cpu: i32,
+    /// Lock the loop's wake-up to the sensor stream ([`crate::phase_lock`]).
+    pub sensor_phase_lock: bool,
+    /// With the lock: the age of the sensor frame at wake-up the loop aims at, µs, in
+    /// [0, period).
+    pub sensor_phase_offset_us: f64,
 }
 
 /// `[user]`.
@@ -488,6 +493,13 @@ impl Config {
             "must be in [0, 99]",
         )?;
         range("loop.cpu", l.cpu as f64, -1.0, 1023.0, "must be -1 (none) or a CPU index")?;
+        if !(l.sensor_phase_offset_us >= 0.0 && l.sensor_phase_offset_us < 1e6 / l.rate_hz) {
+            return Err(ConfigError::Range {
+                key: "loop.sensor_phase_offset_us",
+                value: l.sensor_phase_offset_us.to_string(),
+                limit: "must be in [0, one loop period) µs (1000 µs at 1 kHz)",
+            });
+        }
         let u = &self.user;
         range("user.mass_kg", u.mass_kg, 20.0, 250.0, "must be in [20, 250] kg")?;
         range("user.stride_min_s", u.stride_min_s, 0.3, 5.0, "must be in [0.3, 5] s")?;
@@ -837,6 +849,19 @@ mod tests {
     fn wrong_type_names_the_key() {
         let e = Config::from_toml_str("[loop]\nrate_hz = \"fast\"\n").unwrap_err().to_string();
         assert!(e.contains("loop.rate_hz"), "{e}");
+    }
+
+    #[test]
+    fn the_phase_offset_must_lie_within_one_loop_period() {
+        let e = Config::from_toml_str("[loop]\nsensor_phase_offset_us = 1000.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("loop.sensor_phase_offset_us") && e.contains("1000"), "{e}");
+        // At 500 Hz the period is 2000 µs, so 1000 µs is accepted.
+        Config::from_toml_str("[loop]\nrate_hz = 500.0\nsensor_phase_offset_us = 1000.0\n")
+            .unwrap();
+        let e = Config::from_toml_str("[loop]\nsensor_phase_offset_us = -1.0\n").unwrap_err();
+        assert!(e.to_string().contains("[0, one loop period)"), "{e}");
     }
 
     #[test]

@@ -16,11 +16,16 @@
 //!
 //! Overruns: a cycle that wakes after the *next* deadline is an overrun; the missed deadlines
 //! are skipped (not run in a burst) and counted.
+//!
+//! Phase: with `loop.sensor_phase_lock` the next deadline is moved by at most 20 µs per cycle so
+//! that the loop wakes `loop.sensor_phase_offset_us` after each sensor sample
+//! ([`crate::phase_lock`]); without it the phase is wherever the first deadline fell.
 
 use crate::config::Config;
 use crate::controller::Controller;
 use crate::histogram::Histogram;
 use crate::hook::{CycleRecord, CycleSink, EventRecord, event_kind};
+use crate::phase_lock::PhaseLock;
 use crate::rt::{self, RtOutcome, RtRequest};
 use crate::tunables::TunableUpdate;
 use crate::{notify, transport};
@@ -298,6 +303,10 @@ fn control_thread(
     sh.recorder_attached.store(opts.recorder.is_some(), Relaxed);
     let mut recording = sh.recording.load(Relaxed);
     let mut force_stopped = false;
+    let mut pll = cfg
+        .loop_
+        .sensor_phase_lock
+        .then(|| PhaseLock::new(period, (cfg.loop_.sensor_phase_offset_us * 1e3) as u64));
     let mut deadline = rt::now_ns() + period;
     loop {
         rt::sleep_until_ns(deadline);
@@ -309,6 +318,7 @@ fn control_thread(
             deadline += missed * period;
         }
         transport::newest(&sub, &mut sensor);
+        let shift = pll.as_mut().map_or(0, |p| p.correction(wake, sensor.seq, sensor.t_sample_ns));
         // Live tuning and recording switches take effect at this cycle boundary.
         if let Some(rx) = tunables_rx.as_mut() {
             apply_updates(rx, &mut ctl, &sh, opts.recorder.as_mut(), wake);
@@ -373,7 +383,7 @@ fn control_thread(
         if ctl.finished() || st.mode == mode::STOPPED {
             break;
         }
-        deadline += period;
+        deadline = deadline.saturating_add_signed(period as i64 + shift);
     }
     sh.done.store(true, Relaxed);
     (cycles, opts.recorder.as_ref().map_or(0, |r| r.dropped()))

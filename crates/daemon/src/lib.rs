@@ -17,6 +17,7 @@ pub mod daemon;
 pub mod histogram;
 pub mod hook;
 pub mod notify;
+pub mod phase_lock;
 pub mod recorder;
 pub mod replay;
 pub mod rt;

@@ -18,7 +18,9 @@
 //!   and peak mechanical power.
 //! * **Timing**: the loop's wake-up lateness percentiles and overruns (from every status frame);
 //!   sensor-to-command latency (simulator receipt of a command minus the sample time of the
-//!   sensor frame it answers).
+//!   sensor frame it answers), and the sensor frame's age when the controller acted on it
+//!   (status `sensor_age_ns` over RUNNING cycles: with `loop.sensor_phase_lock` it sits near
+//!   `loop.sensor_phase_offset_us`; free-running it spreads over a period).
 
 use crate::config::Config;
 use crate::histogram::{Summary, exact_summary};
@@ -104,6 +106,8 @@ pub struct WalkSummary {
     pub lateness: Summary,
     pub overruns: u64,
     pub latency: Summary,
+    /// Age of the sensor frame each control cycle acted on (wake time − sample time).
+    pub sensor_age: Summary,
     pub cycles: usize,
     pub lost_status: u64,
     pub final_mode: u32,
@@ -380,6 +384,13 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
         .map(|w| w[1].command_latency_ns)
         .collect();
     s.latency = exact_summary(&lat);
+    let age: Vec<u64> = rec
+        .status
+        .iter()
+        .filter(|st| st.mode == mode::RUNNING)
+        .map(|st| st.sensor_age_ns)
+        .collect();
+    s.sensor_age = exact_summary(&age);
     s
 }
 
@@ -456,6 +467,13 @@ impl fmt::Display for WalkSummary {
             us(self.latency.p50_ns),
             us(self.latency.p99_ns),
             us(self.latency.max_ns)
+        )?;
+        writeln!(
+            f,
+            "sensor age at control (wake − sample, running cycles): p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs",
+            us(self.sensor_age.p50_ns),
+            us(self.sensor_age.p99_ns),
+            us(self.sensor_age.max_ns)
         )?;
         let mut names = String::new();
         for (b, n) in ankle_msgs::fault::NAMES {
