@@ -234,16 +234,14 @@ pub fn recover(
     let log = read(&input)?;
     let out = output.as_ref();
     let op = out.display().to_string();
-    let tmp = out.with_extension("mcap.partial");
     let werr =
         |e: &dyn std::fmt::Display| ReadError::Write { path: op.clone(), message: e.to_string() };
-    {
-        let file = std::fs::File::create(&tmp).map_err(|e| werr(&e))?;
+    write_via_partial(out, "mcap.partial", &werr, |file| {
         let mut w = WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_threads(0)
             .library(concat!("ankle-log recover ", env!("CARGO_PKG_VERSION")))
-            .create(std::io::BufWriter::new(file))
+            .create(file)
             .map_err(|e| werr(&e))?;
         for (n, m) in &log.metadata {
             w.write_metadata(&mcap::records::Metadata { name: n.clone(), metadata: m.clone() })
@@ -279,14 +277,10 @@ pub fn recover(
             };
             w.write_to_known_channel(&h, &msg).map_err(|e| werr(&e))?;
         }
-        let mut inner = {
-            w.finish().map_err(|e| werr(&e))?;
-            w.into_inner()
-        };
-        inner.flush().map_err(|e| werr(&e))?;
-        inner.get_ref().sync_all().map_err(|e| werr(&e))?;
-    }
-    std::fs::rename(&tmp, out).map_err(|e| werr(&e))?;
+        w.finish().map_err(|e| werr(&e))?;
+        w.into_inner(); // the writer is done with the file; the helper flushes and syncs it
+        Ok(())
+    })?;
     Ok(RecoverReport {
         messages: log.message_count(),
         channels: log.channels.len(),
@@ -362,41 +356,62 @@ pub fn export_csv(
     let op = out.display().to_string();
     let werr =
         |e: &dyn std::fmt::Display| ReadError::Write { path: op.clone(), message: e.to_string() };
-    let tmp = out.with_extension("csv.partial");
-    let file = std::fs::File::create(&tmp).map_err(|e| werr(&e))?;
-    let mut w = std::io::BufWriter::new(file);
-    let mut header = vec!["log_time_s".to_string()];
-    for f in &c.fields {
-        if f.count == 1 {
-            header.push(f.name.clone());
-        } else {
-            header.extend((0..f.count).map(|k| format!("{}_{k}", f.name)));
-        }
-    }
-    writeln!(w, "{}", header.join(",")).map_err(|e| werr(&e))?;
-    let mut line = String::new();
-    for i in 0..c.len() {
-        use std::fmt::Write as _;
-        line.clear();
-        let _ = write!(line, "{:.9}", c.log_time_ns[i] as f64 * 1e-9);
-        let b = c.body(i);
+    write_via_partial(out, "csv.partial", &werr, |w| {
+        let mut header = vec!["log_time_s".to_string()];
         for f in &c.fields {
-            for k in 0..f.count {
-                let off = f.offset + k * f.prim.size();
-                match f.prim {
-                    Prim::F64 | Prim::F32 => {
-                        let _ = write!(line, ",{}", f.prim.read_f64(b, off));
-                    }
-                    _ => {
-                        let _ = write!(line, ",{}", f.prim.read_f64(b, off) as i128);
+            if f.count == 1 {
+                header.push(f.name.clone());
+            } else {
+                header.extend((0..f.count).map(|k| format!("{}_{k}", f.name)));
+            }
+        }
+        writeln!(w, "{}", header.join(",")).map_err(|e| werr(&e))?;
+        let mut line = String::new();
+        for i in 0..c.len() {
+            use std::fmt::Write as _;
+            line.clear();
+            let _ = write!(line, "{:.9}", c.log_time_ns[i] as f64 * 1e-9);
+            let b = c.body(i);
+            for f in &c.fields {
+                for k in 0..f.count {
+                    let off = f.offset + k * f.prim.size();
+                    match f.prim {
+                        Prim::F64 | Prim::F32 => {
+                            let _ = write!(line, ",{}", f.prim.read_f64(b, off));
+                        }
+                        _ => {
+                            let _ = write!(line, ",{}", f.prim.read_f64(b, off) as i128);
+                        }
                     }
                 }
             }
+            writeln!(w, "{line}").map_err(|e| werr(&e))?;
         }
-        writeln!(w, "{line}").map_err(|e| werr(&e))?;
-    }
-    w.flush().map_err(|e| werr(&e))?;
-    drop(w);
-    std::fs::rename(&tmp, out).map_err(|e| werr(&e))?;
+        Ok(())
+    })?;
     Ok(c.len())
+}
+
+/// Writes `out` through the temporary `out` with extension `ext`: `body` fills it, it is
+/// flushed and synced, then renamed into place. On any error the temporary is removed, so a
+/// failure leaves neither a half-written `out` nor a stray temporary (an earlier `out` stays).
+fn write_via_partial(
+    out: &Path,
+    ext: &str,
+    werr: &dyn Fn(&dyn std::fmt::Display) -> ReadError,
+    body: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> Result<(), ReadError>,
+) -> Result<(), ReadError> {
+    let tmp = out.with_extension(ext);
+    let r = (|| {
+        let file = std::fs::File::create(&tmp).map_err(|e| werr(&e))?;
+        let mut w = std::io::BufWriter::new(file);
+        body(&mut w)?;
+        w.flush().map_err(|e| werr(&e))?;
+        w.get_ref().sync_all().map_err(|e| werr(&e))?;
+        std::fs::rename(&tmp, out).map_err(|e| werr(&e))
+    })();
+    if r.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    r
 }

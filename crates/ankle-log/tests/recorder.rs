@@ -243,6 +243,30 @@ fn csv_export_has_one_column_per_element_and_every_row() {
     assert!(e.contains("no channel `/nope`") && e.contains("/a, /b"), "{e}");
 }
 
+/// A write that fails at the last step (the rename onto a folder of the same name) leaves
+/// neither output behind nor the temporary `.partial` file, for CSV export and for recover.
+#[test]
+fn a_failed_export_or_recover_leaves_no_partial_file() {
+    let dir = tempdir("partial");
+    let (mut h, th) =
+        ankle_log::spawn::<Rec>(RecorderConfig::new(&dir, "p"), channels(), meta()).unwrap();
+    for i in 0..10u64 {
+        h.record(Rec { ch: 0, f: frame(i, 1_000_000_000 + i) });
+    }
+    let files = th.stop().unwrap();
+    let log = ankle_log::read(&files[0]).unwrap();
+    let csv = dir.join("taken.csv");
+    let mcap = dir.join("taken.mcap");
+    std::fs::create_dir(&csv).unwrap();
+    std::fs::create_dir(&mcap).unwrap();
+    let e = ankle_log::export_csv(&log, "x", "/a", &csv).unwrap_err().to_string();
+    assert!(e.contains("taken.csv"), "{e}");
+    let e = ankle_log::recover(&files[0], &mcap).unwrap_err().to_string();
+    assert!(e.contains("taken.mcap"), "{e}");
+    assert!(!dir.join("taken.csv.partial").exists(), "CSV temporary left behind");
+    assert!(!dir.join("taken.mcap.partial").exists(), "recover temporary left behind");
+}
+
 #[test]
 fn not_an_mcap_file_is_a_clear_error() {
     let dir = tempdir("bad");
