@@ -121,6 +121,8 @@ pub fn run(cfg: Config, controller: Controller, opts: RunOptions) -> anyhow::Res
     // Before any port: a second daemon on this instance stops here, having published nothing.
     let _instance_lock = transport::claim("ankled", "ankled", &cfg.instance)?;
     rt::install_terminate_handler()?;
+    // The notify socket before the control plane can take the last descriptor.
+    notify::open();
     let mut outcome = RtOutcome::default();
     if cfg.loop_.mlockall {
         rt::lock_memory(&mut outcome);
