@@ -196,3 +196,13 @@ __all__ = [
 ]
 
 del _pyankle
+
+
+def __getattr__(name: str):  # type: ignore[no-untyped-def]
+    """``pyankle.plot`` and ``pyankle.report`` (need matplotlib, ``pip install pyankle[plot]``)
+    are imported on first use, so ``import pyankle`` works without matplotlib."""
+    if name in ("plot", "report"):
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'pyankle' has no attribute {name!r}")
