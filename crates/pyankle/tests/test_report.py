@@ -136,6 +136,8 @@ def test_table2_numbers_are_the_apis(page) -> None:
 # The papers' numbers, typed here from the papers (Realmuto Table 2 / Eq. 17 / Eq. 39, Flynn l. 160).
 PAPER_TYPED = {
     "realmuto.table2.Desired.positive_energy_j_per_kg": "0.2384",
+    "realmuto.table2.Desired.peak_positive_power_w_per_kg": "3.6601",
+    "realmuto.table2.Desired.peak_torque_nm_per_kg": "1.5475",
     "realmuto.table2.PEA3 w=[1 1 1].peak_positive_power_w_per_kg": "0.3337",
     "realmuto.table2.PEA1 w=[0 0 1].peak_torque_nm_per_kg": "0.4404",
     "realmuto.eq17.k2": "617",

@@ -174,9 +174,10 @@ def power_over_stride(
         r = energy_transfer
         ax.plot(r.gait_pct, r.ankle_power_without_et_w, label="direct drive, without ET")
         ax.plot(r.gait_pct, r.ankle_power_with_et_w, label="direct drive, with ET")
-        if r.maccepa_power_without_et_w is not None:
-            ax.plot(r.gait_pct, r.maccepa_power_without_et_w, ls="--", label="MACCEPA, without ET")
-            ax.plot(r.gait_pct, r.maccepa_power_with_et_w, ls="--", label="MACCEPA, with ET")
+        m0, m1 = r.maccepa_power_without_et_w, r.maccepa_power_with_et_w
+        if m0 is not None and m1 is not None:
+            ax.plot(r.gait_pct, m0, ls="--", label="MACCEPA, without ET")
+            ax.plot(r.gait_pct, m1, ls="--", label="MACCEPA, with ET")
     ax.axhline(0.0, color="0.8", lw=0.8, zorder=0)
     ax.set_xlim(0.0, 100.0)
     ax.set_xlabel("stride (% from heel strike)")
@@ -216,9 +217,9 @@ def maccepa_surface(
         hit = np.flatnonzero(np.isclose(search.spring_n_per_m, spring_n_per_m))
         row = int(hit[0]) if hit.size else None
     if row is not None:
-        j = int(np.ma.argmin(z[row]))
+        jr = int(np.ma.argmin(z[row]))
         ax.plot(p_mm, np.full_like(p_mm, k_kn[row]), color="r", lw=1.5,
-                label=f"k = {k_kn[row]:.0f} kN/m: min {float(z[row, j]):.1f} {unit} at P = {p_mm[j]:.0f} mm")
+                label=f"k = {k_kn[row]:.0f} kN/m: min {float(z[row, jr]):.1f} {unit} at P = {p_mm[jr]:.0f} mm")
     else:
         ax.plot([], [])
     i, j = np.unravel_index(int(np.ma.argmin(z)), z.shape)

@@ -229,7 +229,8 @@ def realmuto_fig5(outdir: str) -> Section:
 def _pea(args: Tuple[Any, ...], degree: int, w: Tuple[float, float, float]) -> Any:
     import pyankle
 
-    return pyankle.optimize_parallel_spring(*args, degree, w)
+    th, thd, tq, dt = args
+    return pyankle.optimize_parallel_spring(th, thd, tq, dt, degree, w)
 
 
 def realmuto_fig8_fig9(outdir: str) -> List[Section]:
@@ -244,7 +245,7 @@ def realmuto_fig8_fig9(outdir: str) -> List[Section]:
     s8.rows += [
         Row("realmuto.fig8.rms_spring_error_pea1_nm_per_kg", "RMS |T_p − T_d| over the stride, PEA₁ w = [1 1 1] (N·m/kg)", None, rms["pea1"], "the paper gives the figure only"),
         Row("realmuto.fig8.rms_spring_error_pea3_nm_per_kg", "RMS |T_p − T_d| over the stride, PEA₃ w = [1 1 1] (N·m/kg)", None, rms["pea3"], "the paper gives the figure only"),
-        Row("realmuto.fig8.pea3_closer_than_pea1", "PEA₃ closer to the desired stiffness than PEA₁", P.PAPER["realmuto.fig8.pea3_closer_than_pea1"], bool(rms["pea3"] < rms["pea1"]), "holds on Winter 1991" if rms["pea3"] < rms["pea1"] else "does not hold on Winter 1991"),
+        Row("realmuto.fig8.pea3_closer_than_pea1", "PEA₃ closer to the desired stiffness than PEA₁", P.PAPER["realmuto.fig8.pea3_closer_than_pea1"], bool(rms["pea3"] < rms["pea1"]), "holds on Winter 1991" if rms["pea3"] < rms["pea1"] else "does not hold on Winter 1991 by the RMS torque distance (the paper judges by eye; w = [1 1 1] weighs energy and power, not the torque fit, and the data are not the paper's)"),
     ]
     fig = _figure()
     plot.torque_angle(g, springs={"PEA₁ w = [1 1 1]": pea1, "PEA₃ w = [1 1 1]": pea3}, ax=fig.subplots(), label="desired (Winter 1991)")
@@ -568,13 +569,14 @@ def build(outdir: Union[str, "os.PathLike[str]"]) -> Report:
     return Report(sections, seconds)
 
 
-def _fmt(x: Any) -> str:
+def _fmt(x: Any, spec: str = ".4g") -> str:
+    """A project number to 4 significant digits; a paper number (``spec="g"``) as typed."""
     if isinstance(x, (bool, np.bool_)):
         return "yes" if x else "no"
     if isinstance(x, tuple):
-        return " … ".join(_fmt(v) for v in x)
+        return " … ".join(_fmt(v, spec) for v in x)
     if _is_num(x):
-        return f"{float(x):.4g}"
+        return format(float(x), spec)
     if x is None:
         return "—"
     return str(x)
@@ -617,14 +619,17 @@ def render_html(report: Report, outdir: str, *, inline: bool = True) -> str:
         if s.rows:
             out.append(f'<table class="compare" id="{html.escape(s.key)}.compare" data-rows="{len(s.rows)}">')
             out.append("<tr><th>quantity</th><th>paper</th><th>project</th><th>difference</th><th>why</th></tr>")
+            previous = None
             for r in s.rows:
+                reason = "″ (as above)" if r.reason and r.reason == previous else r.reason
+                previous = r.reason
                 d = r.difference()
                 diff = "—" if d is None else (_fmt(d[0]) + ("" if d[1] is None else f" ({d[1]:+.1f} %)"))
                 out.append(
                     f'<tr data-key="{html.escape(r.key)}"><td>{html.escape(r.quantity)}</td>'
-                    f'<td class="num paper">{html.escape(_fmt(r.paper))}</td>'
+                    f'<td class="num paper">{html.escape(_fmt(r.paper, "g"))}</td>'
                     f'<td class="num project" data-key="{html.escape(r.key)}" data-value="{_value_attr(r.project)}">{html.escape(_fmt(r.project))}</td>'
-                    f'<td class="num diff">{html.escape(diff)}</td><td class="reason">{html.escape(r.reason)}</td></tr>'
+                    f'<td class="num diff">{html.escape(diff)}</td><td class="reason">{html.escape(reason)}</td></tr>'
                 )
             out.append("</table>")
         for t in s.tables:
