@@ -117,6 +117,8 @@ def test_every_table_has_the_rows_it_declares_and_the_rows_it_should(page) -> No
     for tid, declared, counted in page.tables:
         assert declared == counted, tid
     declared = {t[0]: t[1] for t in page.tables}
+    # Every comparison row has its own key (a repeated key would hide a row from these tests).
+    assert len(page.rows) == sum(n for tid, n, _ in page.tables if tid.endswith(".compare"))
     assert declared["realmuto.table2.compare"] == 5 * 3  # five Table 2 rows × three columns
     assert declared["realmuto.eq17.compare"] == 4 + 2  # k0…k3 and the two objectives
     assert declared["realmuto.fig5.normalised"] == 6  # n = 1…6

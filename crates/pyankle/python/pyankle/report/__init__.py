@@ -268,6 +268,8 @@ def realmuto_fig8_fig9(outdir: str) -> List[Section]:
     a0.set_ylabel("actuator torque T_a/M (N·m/kg)")
     a0.legend(fontsize="small")
     plot.power_over_stride(g, springs={"PEA₁ w = [1 1 1]": pea1, "PEA₃ w = [1 1 1]": pea3}, ax=a1)
+    a1.lines[0].set_label("desired (no spring)")
+    a1.legend(fontsize="small")
     s9.figures.append((_save(fig, outdir, "realmuto_fig9.png"), "Actuator torque and power per kg over the stride"))
     return [s8, s9]
 
@@ -427,6 +429,7 @@ def flynn_fig4(outdir: str) -> Tuple[Section, Section]:
     plot.power_over_stride(maccepa=s0, ax=a0)
     a0.plot(100 * s7.time_s / (len(s7) * (s7.time_s[1] - s7.time_s[0])), s7.actuator_power_w, label="MACCEPA motor, P = 7 mm")
     a0.legend(fontsize="x-small")
+    a0.set_xlabel("")
     x = 100 * s0.time_s / (len(s0) * (s0.time_s[1] - s0.time_s[0]))
     a1.plot(x, s0.desired_torque_nm, "k", label="desired = MACCEPA output")
     a1.set_ylabel("ankle torque (N·m)")
