@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import math
 import pathlib
+import re
 import subprocess
 import sys
 
@@ -227,3 +228,32 @@ def test_a_missing_matplotlib_is_an_import_error_naming_the_extra() -> None:
     r = subprocess.run([sys.executable, "-c", "import sys; sys.modules['matplotlib'] = None\nimport pyankle; print('ok')"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+
+
+def test_every_function_draws_on_the_axes_it_is_given_and_names_the_units() -> None:
+    g = GaitCycle.winter1991().scaled(mass_kg=80.0, stride_s=1.0)
+    cam = table3()
+    d = pyankle.maccepa_design_search(g, k_grid_n_per_m=[1.0e5, 1.3e5], p_grid_m=[0.0, 0.007])
+    dd, kc = np.linspace(0.0, 0.016, 4), np.array([6e5, 817e3, 1.2e6])
+    m = pyankle.cam_design_map(cam, dd, kc, math.radians(-22), math.radians(20), n=201)
+    s = _trial(800)
+    run = GaitStateMachine(prosthesis_side="left").run(s["t"], np.column_stack([s["lf"], s["cop"]]), s["rf"], s["knee"])
+    calls = [
+        lambda ax: plot.torque_angle(g, ax=ax),
+        lambda ax: plot.power_over_stride(g, ax=ax),
+        lambda ax: plot.maccepa_surface(d, ax=ax),
+        lambda ax: plot.cam_design_map(m, dd, kc, ax=ax),
+        lambda ax: plot.state_timeline(run, s["t"], ax=ax),
+    ]
+    unit = re.compile(r"\((deg|N·m|W|mm|kN/m|s|%)[, )]")
+    for call in calls:
+        fig, given = plt.subplots()
+        ax = call(given)
+        assert ax is given and ax.figure is fig
+        assert unit.search(ax.get_xlabel()), ax.get_xlabel()
+        if "gait state" not in ax.get_ylabel():
+            assert unit.search(ax.get_ylabel()), ax.get_ylabel()
+    fig = plt.figure()
+    assert plot.cam_profile(cam, n=61, fig=fig) is fig and len(fig.axes) == 3
+    for a in fig.axes:
+        assert unit.search(a.get_xlabel()) and unit.search(a.get_ylabel()), (a.get_xlabel(), a.get_ylabel())
