@@ -260,3 +260,11 @@ def test_headless_chromium_loads_every_image_and_finds_every_tables_rows(built, 
     r = _run_chromium(exe, tmp_path, "--window-size=1200,4000", f"--screenshot={shot}", (built / "report.html").as_uri())
     assert shot.exists() and shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", r.stderr[-2000:]
     assert shot.stat().st_size > 50_000  # a page of figures, not a blank one
+
+
+def test_without_matplotlib_the_report_names_the_extra_and_writes_nothing(tmp_path) -> None:
+    out = tmp_path / "out"
+    code = f"import sys; sys.modules['matplotlib'] = None\nfrom pyankle.report import main\nmain([{str(out)!r}])"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "pip install pyankle[plot]" in r.stderr, r.stderr
+    assert not out.exists()

@@ -560,6 +560,8 @@ def _steps() -> List[Tuple[str, Callable[[str], Any]]]:
 def build(outdir: Union[str, "os.PathLike[str]"]) -> Report:
     """Computes every section, writing its PNGs into ``outdir`` (created); returns the
     :class:`Report` (sections, the seconds each step took). :func:`write` adds the page."""
+    from .. import plot  # noqa: F401  (without matplotlib: the ImportError naming the extra, before any work)
+
     outdir = os.fspath(outdir)
     os.makedirs(outdir, exist_ok=True)
     sections: List[Section] = []
@@ -613,6 +615,7 @@ def render_html(report: Report, outdir: str, *, inline: bool = True) -> str:
         "reason. Realmuto et al. 2015, J. Med. Devices 9:011007; Flynn et al., CYBERLEGs "
         "Alpha-Prosthesis (preprint line numbers).</p>",
         f"<p class='src'>pyankle {html.escape(_version())}; built in {sum(report.seconds.values()):.1f} s.</p>",
+        "<nav><ul>" + "".join(f'<li><a href="#{html.escape(s.key)}">{html.escape(s.title)}</a></li>' for s in report.sections) + "</ul></nav>",
     ]
     for s in report.sections:
         out.append(f'<section id="{html.escape(s.key)}"><h2>{html.escape(s.title)}</h2>')
