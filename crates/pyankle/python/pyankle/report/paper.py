@@ -84,13 +84,13 @@ PAPER: Dict[str, PaperValue] = {
     "flynn.fig4.peak_phi_velocity_p7_deg_s": 100.0,  # "below 100deg/sec"
     # §3.1, l. 166–177 and Fig. 6 caption: qualitative
     "flynn.fig6.verdict": "all three motor/gearbox combinations track the torque within Winter's SD, except in swing",
-    # l. 263–285 and Fig. 9
+    # §2.2 text on Fig. 9 (l. ~280–285)
     "flynn.fig9.energy_without_et_j": 22.0,
     "flynn.fig9.energy_reduction_j": 7.0,
     "flynn.fig9.energy_reduction_pct": 30.0,
     "flynn.fig9.peak_power_reduction_pct": 25.0,
     "flynn.fig9.peak_cable_force_n": 650.0,  # Fig. 18 text, l. ~465: "should be around 650N when tuned correctly"
-    # l. 371–382 and Fig. 17: qualitative
+    # walking tests with ET (text before Fig. 17) and Fig. 17 caption: qualitative
     "flynn.fig17.wa": "WA locked from heel strike until the CoP passes a threshold",
     "flynn.fig17.et": "ET locks when WA unlocks; released past a knee angle or at toe-off",
 }
@@ -108,6 +108,6 @@ SOURCES: Dict[str, str] = {
     "flynn.fig4": "Flynn l. 160 and Fig. 4 caption",
     "flynn.claim": "Flynn l. 160 (\"reduced from the 304W … to around 111W\") and Fig. 4 caption",
     "flynn.fig6": "Flynn §3.1, l. 166–177 and Fig. 6 caption",
-    "flynn.fig9": "Flynn l. 263–285 and Fig. 9 caption",
-    "flynn.fig17": "Flynn l. 371–382 and Fig. 17 caption",
+    "flynn.fig9": "Flynn §2.2 text on Fig. 9 (l. ~280–285) and Fig. 9 caption",
+    "flynn.fig17": "Flynn walking tests with the energy transfer (text before Fig. 17) and Fig. 17 caption",
 }
