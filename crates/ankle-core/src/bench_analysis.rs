@@ -124,7 +124,7 @@ impl Fixture {
 }
 
 /// The measured elastic response against the design.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BenchAnalysis {
     /// θ̂ per record, rad (Eq 33).
     pub theta_rad: Vec<f64>,

@@ -128,7 +128,7 @@ pub enum GaitError {
 }
 
 /// Work over one stride, J (or J/kg before scaling).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Work {
     /// Generated work, ≥ 0.
     pub positive: f64,

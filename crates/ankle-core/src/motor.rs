@@ -168,7 +168,7 @@ pub struct Drive {
 }
 
 /// What one output sample asks of the motor. SI units.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct MotorSample {
     /// Motor speed `ω_m = N ω`, rad/s.
     pub speed_rad_s: f64,
@@ -205,7 +205,7 @@ impl SampleLimits {
 }
 
 /// One limit checked over a trajectory: the demand, the limit, and whether it fits.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Limit {
     /// The trajectory's demand (peak or RMS), in the limit's unit.
     pub demand: f64,
@@ -221,7 +221,7 @@ impl Limit {
 }
 
 /// A trajectory's demands on the motor, per sample and summarised.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MotorTrajectory {
     /// Per-sample motor demands.
     pub samples: Vec<MotorSample>,

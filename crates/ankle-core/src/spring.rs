@@ -243,10 +243,26 @@ impl<'a> Stride<'a> {
 
 /// A polynomial parallel spring `T_p(θ) = −Σ k_i θ^i` (Eq 4), for per-cycle use: evaluation
 /// allocates nothing and costs `n` multiply–adds (Horner).
-#[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// Serialised as its coefficient list; deserialising validates it through [`ParallelSpring::new`].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "Vec<f64>", into = "Vec<f64>")]
 pub struct ParallelSpring {
     k: [f64; MAX_DEGREE + 1],
     len: usize,
+}
+
+impl TryFrom<Vec<f64>> for ParallelSpring {
+    type Error = CoefficientError;
+    fn try_from(k: Vec<f64>) -> Result<Self, CoefficientError> {
+        Self::new(&k)
+    }
+}
+
+impl From<ParallelSpring> for Vec<f64> {
+    fn from(p: ParallelSpring) -> Self {
+        p.coefficients().to_vec()
+    }
 }
 
 impl ParallelSpring {
@@ -318,7 +334,7 @@ impl ParallelSpring {
 /// stride's torque is in N·m; for a per-kg stride (the embedded Winter gaits before
 /// `GaitCycle::scaled`) every torque is N·m/kg, every power W/kg and every energy J/kg. The same
 /// holds for [`SpringOptimum`]'s metrics and the sweeps built on them.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SpringMetrics {
     /// Active torque `T_a = T_d + Θᵀk` per sample, N·m (Eq 2).
     pub active_torque_nm: Vec<f64>,
@@ -386,7 +402,7 @@ pub fn spring_metrics(
 }
 
 /// How the solve ended (both count as success).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum SolveStatus {
     /// Clarabel met its full tolerances (1e-8).
     Solved,
@@ -411,7 +427,7 @@ impl std::fmt::Display for SolveStatus {
 }
 
 /// The optimal spring of Eq 8 and its metrics.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SpringOptimum {
     /// The spring `[k_0 … k_n]`, N·m/radⁱ.
     pub spring: ParallelSpring,

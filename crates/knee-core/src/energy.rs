@@ -180,7 +180,7 @@ impl Default for EnergyOptions {
 }
 
 /// The MACCEPA ankle's figures with and without ET (module docs). W, J.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MaccepaFigures {
     /// Pretension, m.
     pub pretension_m: f64,
@@ -203,7 +203,7 @@ pub struct MaccepaFigures {
 }
 
 /// Which centre of pressure drove the CoP threshold.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum CopSource {
     /// The gait's own CoP.
     Measured,
@@ -250,7 +250,7 @@ pub enum EnergyError {
 }
 
 /// The stride, sample by sample, and its totals (module docs).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EnergyTransfer {
     /// Time from heel strike, s.
     pub time_s: Vec<f64>,
@@ -685,7 +685,7 @@ impl CableTrack {
 
 /// The cable's energy balance over the stride (module docs, "Energy balance"). J; every term is
 /// the same quadrature on the same samples.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct CableBalance {
     /// Work the knee does on the cable `∫ F dℓ_k = ∫ T_ET θ̇_k dt`, J.
     pub from_knee_j: f64,

@@ -43,3 +43,35 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CamDesignError", py.get_type::<CamDesignError>())?;
     Ok(())
 }
+
+/// `r` with its error's message prefixed by the Python call that raised it
+/// (`"GaitCycle.scaled: gait mass_kg = -1 is out of range: …"`), the exception type kept, so the
+/// message names what the user called rather than the Rust function behind it. The outermost
+/// call wins (`maccepa_stride` calling `Maccepa.stride` reports `pyankle.maccepa_stride`): the
+/// unprefixed message travels in the exception's `_pyankle_raw` attribute.
+pub fn called<T>(call: &str, r: PyResult<T>) -> PyResult<T> {
+    r.map_err(|e| {
+        Python::attach(|py| {
+            let value = e.value(py);
+            let raw = match value.getattr("_pyankle_raw").and_then(|r| r.extract::<String>()) {
+                Ok(raw) => raw,
+                Err(_) => value.to_string(),
+            };
+            let rebuilt = e.get_type(py).call1((format!("{call}: {raw}"),)).and_then(|v| {
+                v.setattr("_pyankle_raw", &raw)?;
+                Ok(v)
+            });
+            match rebuilt {
+                Ok(v) => PyErr::from_value(v),
+                Err(_) => e,
+            }
+        })
+    })
+}
+
+/// Warns `DeprecationWarning`: `old` is a deprecated alias of `new` (the caller's line).
+pub fn deprecated(py: Python<'_>, old: &str, new: &str) -> PyResult<()> {
+    let msg = std::ffi::CString::new(format!("{old} is deprecated; use {new}"))
+        .unwrap_or_else(|_| c"deprecated alias".to_owned());
+    PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyDeprecationWarning>(), &msg, 1)
+}

@@ -65,9 +65,11 @@ impl KneeConfig {
     #[new]
     #[pyo3(signature = (*, baseline_thigh_point_m=None, baseline_shank_point_m=None,
         baseline_stiffness_n_per_m=None, baseline_free_length_m=None, wa_stiffness_n_per_m=None,
-        wa_lever_m=None, et_stiffness_n_per_m=None, et_knee_lever_m=None, et_release_knee_rad=None,
-        et_heel_lever_m=None, et_heel_lever_angle_rad=None, servo_latency_s=None))]
+        wa_lever_m=None, et_stiffness_n_per_m=None, et_knee_lever_m=None, et_pawl_release_knee_rad=None,
+        et_heel_lever_m=None, et_heel_lever_angle_rad=None, servo_latency_s=None, et_release_knee_rad=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
+        py: Python<'_>,
         baseline_thigh_point_m: Option<(f64, f64)>,
         baseline_shank_point_m: Option<(f64, f64)>,
         baseline_stiffness_n_per_m: Option<f64>,
@@ -76,37 +78,66 @@ impl KneeConfig {
         wa_lever_m: Option<f64>,
         et_stiffness_n_per_m: Option<f64>,
         et_knee_lever_m: Option<f64>,
-        et_release_knee_rad: Option<f64>,
+        et_pawl_release_knee_rad: Option<f64>,
         et_heel_lever_m: Option<f64>,
         et_heel_lever_angle_rad: Option<f64>,
         servo_latency_s: Option<f64>,
+        et_release_knee_rad: Option<f64>,
     ) -> PyResult<Self> {
-        let d = CoreConfig::default();
-        let bl = BaselineSpring {
-            thigh_point_m: baseline_thigh_point_m.map_or(d.baseline.thigh_point_m, |p| [p.0, p.1]),
-            shank_point_m: baseline_shank_point_m.map_or(d.baseline.shank_point_m, |p| [p.0, p.1]),
-            stiffness_n_per_m: baseline_stiffness_n_per_m.unwrap_or(d.baseline.stiffness_n_per_m),
-            free_length_m: baseline_free_length_m.unwrap_or(d.baseline.free_length_m),
-        };
-        let wa = WaSpring {
-            stiffness_n_per_m: wa_stiffness_n_per_m.unwrap_or(d.wa.stiffness_n_per_m),
-            lever_m: wa_lever_m.unwrap_or(d.wa.lever_m),
-        };
-        let et = EtCable {
-            stiffness_n_per_m: et_stiffness_n_per_m.unwrap_or(d.et.stiffness_n_per_m),
-            knee_lever_m: et_knee_lever_m.unwrap_or(d.et.knee_lever_m),
-            release_knee_rad: et_release_knee_rad.unwrap_or(d.et.release_knee_rad),
-            heel_lever_m: et_heel_lever_m.unwrap_or(d.et.heel_lever_m),
-            heel_lever_angle_rad: et_heel_lever_angle_rad.unwrap_or(d.et.heel_lever_angle_rad),
-        };
-        let inner = CoreConfig {
-            baseline: bl,
-            wa,
-            et,
-            servo_latency_s: servo_latency_s.unwrap_or(d.servo_latency_s),
-        };
-        CoreKnee::new(inner).map_err(param)?;
-        Ok(Self { inner })
+        crate::errors::called(
+            "KneeConfig",
+            (|| -> PyResult<_> {
+                let d = CoreConfig::default();
+                // The pawl's own release angle (60° by default), not the state machine's unlock command
+                // (the tunable `et_unlock_knee_rad`, 45°): the old name meant both.
+                let et_pawl_release_knee_rad = match (et_pawl_release_knee_rad, et_release_knee_rad)
+                {
+                    (Some(_), Some(_)) => {
+                        return Err(ParameterError::new_err(
+                            "KneeConfig: give et_pawl_release_knee_rad, not also its deprecated alias et_release_knee_rad",
+                        ));
+                    }
+                    (None, Some(v)) => {
+                        crate::errors::deprecated(
+                            py,
+                            "KneeConfig(et_release_knee_rad=...)",
+                            "KneeConfig(et_pawl_release_knee_rad=...)",
+                        )?;
+                        Some(v)
+                    }
+                    (v, None) => v,
+                };
+                let bl = BaselineSpring {
+                    thigh_point_m: baseline_thigh_point_m
+                        .map_or(d.baseline.thigh_point_m, |p| [p.0, p.1]),
+                    shank_point_m: baseline_shank_point_m
+                        .map_or(d.baseline.shank_point_m, |p| [p.0, p.1]),
+                    stiffness_n_per_m: baseline_stiffness_n_per_m
+                        .unwrap_or(d.baseline.stiffness_n_per_m),
+                    free_length_m: baseline_free_length_m.unwrap_or(d.baseline.free_length_m),
+                };
+                let wa = WaSpring {
+                    stiffness_n_per_m: wa_stiffness_n_per_m.unwrap_or(d.wa.stiffness_n_per_m),
+                    lever_m: wa_lever_m.unwrap_or(d.wa.lever_m),
+                };
+                let et = EtCable {
+                    stiffness_n_per_m: et_stiffness_n_per_m.unwrap_or(d.et.stiffness_n_per_m),
+                    knee_lever_m: et_knee_lever_m.unwrap_or(d.et.knee_lever_m),
+                    release_knee_rad: et_pawl_release_knee_rad.unwrap_or(d.et.release_knee_rad),
+                    heel_lever_m: et_heel_lever_m.unwrap_or(d.et.heel_lever_m),
+                    heel_lever_angle_rad: et_heel_lever_angle_rad
+                        .unwrap_or(d.et.heel_lever_angle_rad),
+                };
+                let inner = CoreConfig {
+                    baseline: bl,
+                    wa,
+                    et,
+                    servo_latency_s: servo_latency_s.unwrap_or(d.servo_latency_s),
+                };
+                CoreKnee::new(inner).map_err(param)?;
+                Ok(Self { inner })
+            })(),
+        )
     }
 
     /// The default geometry with the 5 N/mm baseline spring of the amputee trials.
@@ -135,15 +166,20 @@ impl KneeConfig {
         d.set_item("wa_lever_m", c.wa.lever_m)?;
         d.set_item("et_stiffness_n_per_m", c.et.stiffness_n_per_m)?;
         d.set_item("et_knee_lever_m", c.et.knee_lever_m)?;
-        d.set_item("et_release_knee_rad", c.et.release_knee_rad)?;
+        d.set_item("et_pawl_release_knee_rad", c.et.release_knee_rad)?;
         d.set_item("et_heel_lever_m", c.et.heel_lever_m)?;
         d.set_item("et_heel_lever_angle_rad", c.et.heel_lever_angle_rad)?;
         d.set_item("servo_latency_s", c.servo_latency_s)?;
         Ok(d)
     }
 
-    fn __repr__(&self) -> String {
-        format!("KneeConfig({:?})", self.inner)
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let parts = self
+            .to_dict(py)?
+            .iter()
+            .map(|(k, v)| Ok(format!("{k}={}", v.repr()?)))
+            .collect::<PyResult<Vec<_>>>()?;
+        Ok(format!("KneeConfig({})", parts.join(", ")))
     }
 }
 
@@ -165,30 +201,35 @@ impl LockState {
         et_lock_knee_rad: Option<f64>,
         et_lock_ankle_rad: Option<f64>,
     ) -> PyResult<Self> {
-        let finite = |name: &str, v: f64| {
-            if v.is_finite() {
-                Ok(v)
-            } else {
-                Err(ParameterError::new_err(format!("{name} = {v} rad must be finite")))
-            }
-        };
-        let wa = match wa_rest_rad {
-            Some(r) => WaState::Locked { rest_rad: finite("wa_rest_rad", r)? },
-            None => WaState::Unlocked,
-        };
-        let et = match (et_lock_knee_rad, et_lock_ankle_rad) {
-            (Some(k), Some(a)) => EtState::Locked {
-                knee_rad: finite("et_lock_knee_rad", k)?,
-                ankle_rad: finite("et_lock_ankle_rad", a)?,
-            },
-            (None, None) => EtState::Unlocked,
-            _ => {
-                return Err(ParameterError::new_err(
-                    "et_lock_knee_rad and et_lock_ankle_rad must be given together (the ET lock point)",
-                ));
-            }
-        };
-        Ok(Self { inner: CoreLockState { wa, et } })
+        crate::errors::called(
+            "LockState",
+            (|| -> PyResult<_> {
+                let finite = |name: &str, v: f64| {
+                    if v.is_finite() {
+                        Ok(v)
+                    } else {
+                        Err(ParameterError::new_err(format!("{name} = {v} rad must be finite")))
+                    }
+                };
+                let wa = match wa_rest_rad {
+                    Some(r) => WaState::Locked { rest_rad: finite("wa_rest_rad", r)? },
+                    None => WaState::Unlocked,
+                };
+                let et = match (et_lock_knee_rad, et_lock_ankle_rad) {
+                    (Some(k), Some(a)) => EtState::Locked {
+                        knee_rad: finite("et_lock_knee_rad", k)?,
+                        ankle_rad: finite("et_lock_ankle_rad", a)?,
+                    },
+                    (None, None) => EtState::Unlocked,
+                    _ => {
+                        return Err(ParameterError::new_err(
+                            "et_lock_knee_rad and et_lock_ankle_rad must be given together (the ET lock point)",
+                        ));
+                    }
+                };
+                Ok(Self { inner: CoreLockState { wa, et } })
+            })(),
+        )
     }
     /// Whether the WA ratchet is locked.
     #[getter]
@@ -224,13 +265,9 @@ impl LockState {
             EtState::Unlocked => None,
         }
     }
-    fn __repr__(&self) -> String {
-        format!(
-            "LockState(wa_rest_rad={:?}, et_lock_knee_rad={:?}, et_lock_ankle_rad={:?})",
-            self.wa_rest_rad(),
-            self.et_lock_knee_rad(),
-            self.et_lock_ankle_rad()
-        )
+    fn __repr__(&self, py: Python<'_>) -> String {
+        crate::util::py_repr!(py, "LockState", "wa_rest_rad" => self.wa_rest_rad(),
+            "et_lock_knee_rad" => self.et_lock_knee_rad(), "et_lock_ankle_rad" => self.et_lock_ankle_rad())
     }
 }
 
@@ -277,8 +314,13 @@ impl Knee {
     #[new]
     #[pyo3(signature = (config=None))]
     fn new(config: Option<&KneeConfig>) -> PyResult<Self> {
-        let c = config.map_or_else(CoreConfig::default, |c| c.inner);
-        CoreKnee::new(c).map(|inner| Self { inner }).map_err(param)
+        crate::errors::called(
+            "Knee",
+            (|| -> PyResult<_> {
+                let c = config.map_or_else(CoreConfig::default, |c| c.inner);
+                CoreKnee::new(c).map(|inner| Self { inner }).map_err(param)
+            })(),
+        )
     }
 
     /// The parameters.
@@ -300,54 +342,59 @@ impl Knee {
         ankle_angle_rad: &Bound<'py, PyAny>,
         locks: Option<&LockState>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let (k, ks) = floats_1d(knee_angle_rad, "knee_angle_rad")?;
-        let (a, as_) = floats_1d(ankle_angle_rad, "ankle_angle_rad")?;
-        let n = k.len().max(a.len());
-        if (k.len() != n && k.len() != 1) || (a.len() != n && a.len() != 1) {
-            return Err(ParameterError::new_err(format!(
-                "knee_angle_rad has {} values and ankle_angle_rad {}: they must have one length (or be floats)",
-                k.len(),
-                a.len()
-            )));
-        }
-        let ls = locks.map_or_else(CoreLockState::default, |l| l.inner);
-        let mut cols: [Vec<f64>; 9] = Default::default();
-        for i in 0..n {
-            let t = self.inner.torque(k[i.min(k.len() - 1)], a[i.min(a.len() - 1)], &ls);
-            for (c, v) in cols.iter_mut().zip([
-                t.total_nm,
-                t.wa_nm,
-                t.bl_nm,
-                t.et_nm,
-                t.ankle_et_nm,
-                t.cable_force_n,
-                t.wa_energy_j,
-                t.bl_energy_j,
-                t.cable_energy_j,
-            ]) {
-                c.push(v);
-            }
-        }
-        let names = [
-            "total_nm",
-            "wa_nm",
-            "bl_nm",
-            "et_nm",
-            "ankle_et_nm",
-            "cable_force_n",
-            "wa_energy_j",
-            "bl_energy_j",
-            "cable_energy_j",
-        ];
-        let d = PyDict::new(py);
-        for (name, c) in names.iter().zip(cols) {
-            if ks && as_ {
-                d.set_item(name, c[0])?;
-            } else {
-                d.set_item(name, readonly_vec(py, c))?;
-            }
-        }
-        Ok(d)
+        crate::errors::called(
+            "Knee.torque",
+            (|| -> PyResult<_> {
+                let (k, ks) = floats_1d(knee_angle_rad, "knee_angle_rad")?;
+                let (a, as_) = floats_1d(ankle_angle_rad, "ankle_angle_rad")?;
+                let n = k.len().max(a.len());
+                if (k.len() != n && k.len() != 1) || (a.len() != n && a.len() != 1) {
+                    return Err(ParameterError::new_err(format!(
+                        "knee_angle_rad has {} values and ankle_angle_rad {}: they must have one length (or be floats)",
+                        k.len(),
+                        a.len()
+                    )));
+                }
+                let ls = locks.map_or_else(CoreLockState::default, |l| l.inner);
+                let mut cols: [Vec<f64>; 9] = Default::default();
+                for i in 0..n {
+                    let t = self.inner.torque(k[i.min(k.len() - 1)], a[i.min(a.len() - 1)], &ls);
+                    for (c, v) in cols.iter_mut().zip([
+                        t.total_nm,
+                        t.wa_nm,
+                        t.bl_nm,
+                        t.et_nm,
+                        t.ankle_et_nm,
+                        t.cable_force_n,
+                        t.wa_energy_j,
+                        t.bl_energy_j,
+                        t.cable_energy_j,
+                    ]) {
+                        c.push(v);
+                    }
+                }
+                let names = [
+                    "total_nm",
+                    "wa_nm",
+                    "bl_nm",
+                    "et_nm",
+                    "ankle_et_nm",
+                    "cable_force_n",
+                    "wa_energy_j",
+                    "bl_energy_j",
+                    "cable_energy_j",
+                ];
+                let d = PyDict::new(py);
+                for (name, c) in names.iter().zip(cols) {
+                    if ks && as_ {
+                        d.set_item(name, c[0])?;
+                    } else {
+                        d.set_item(name, readonly_vec(py, c))?;
+                    }
+                }
+                Ok(d)
+            })(),
+        )
     }
 
     /// Fresh, unlocked lock models with this knee's servo latency and ET release angle.
@@ -355,8 +402,9 @@ impl Knee {
         KneeLocks { inner: self.inner.locks() }
     }
 
-    fn __repr__(&self) -> String {
-        format!("Knee({:?})", self.inner.config())
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let c = KneeConfig { inner: *self.inner.config() };
+        Ok(format!("Knee(config={})", c.__repr__(py)?))
     }
 }
 
@@ -382,23 +430,28 @@ impl Insole {
         layout: Option<(Bound<'_, PyAny>, Bound<'_, PyAny>)>,
         calibration: Option<(Bound<'_, PyAny>, Bound<'_, PyAny>)>,
     ) -> PyResult<Self> {
-        let l = match layout {
-            Some((x, y)) => InsoleLayout::new(
-                &floats_1d(&x, "layout[0] (x_m)")?.0,
-                &floats_1d(&y, "layout[1] (y_m)")?.0,
-            )
-            .map_err(param)?,
-            None => InsoleLayout::default(),
-        };
-        let c = match calibration {
-            Some((o, g)) => InsoleCalibration::new(
-                &floats_1d(&o, "calibration[0] (offset)")?.0,
-                &floats_1d(&g, "calibration[1] (gain_n_per_unit)")?.0,
-            )
-            .map_err(param)?,
-            None => InsoleCalibration::default(),
-        };
-        Ok(Self { inner: CoreInsole::new(l, c) })
+        crate::errors::called(
+            "Insole",
+            (|| -> PyResult<_> {
+                let l = match layout {
+                    Some((x, y)) => InsoleLayout::new(
+                        &floats_1d(&x, "layout[0] (x_m)")?.0,
+                        &floats_1d(&y, "layout[1] (y_m)")?.0,
+                    )
+                    .map_err(param)?,
+                    None => InsoleLayout::default(),
+                };
+                let c = match calibration {
+                    Some((o, g)) => InsoleCalibration::new(
+                        &floats_1d(&o, "calibration[0] (offset)")?.0,
+                        &floats_1d(&g, "calibration[1] (gain_n_per_unit)")?.0,
+                    )
+                    .map_err(param)?,
+                    None => InsoleCalibration::default(),
+                };
+                Ok(Self { inner: CoreInsole::new(l, c) })
+            })(),
+        )
     }
     /// Sensor positions along the foot, m.
     #[getter]
@@ -434,33 +487,40 @@ impl Insole {
         py: Python<'py>,
         channels: &Bound<'py, PyAny>,
     ) -> PyResult<Py<PyAny>> {
-        let a = floats(channels, "channels")?;
-        let shape = a.shape.unwrap_or_default();
-        let v = a.values;
-        let read = |raw: &[f64]| -> PyResult<(f64, f64)> {
-            let ch = channels_from(raw, "channels")?;
-            let l =
-                self.inner.force_and_cop(&ch).map_err(|e| SensorError::new_err(e.to_string()))?;
-            Ok((l.force_n, l.cop.map_or(f64::NAN, |c| c.x_m)))
-        };
-        match shape.as_slice() {
-            [CHANNELS] => Ok(read(&v)?.into_pyobject(py)?.into_any().unbind()),
-            [_, CHANNELS] => {
-                let (mut f, mut c) = (Vec::new(), Vec::new());
-                for row in v.chunks(CHANNELS) {
-                    let (fi, ci) = read(row)?;
-                    f.push(fi);
-                    c.push(ci);
+        crate::errors::called(
+            "Insole.force_and_cop",
+            (|| -> PyResult<_> {
+                let a = floats(channels, "channels")?;
+                let shape = a.shape.unwrap_or_default();
+                let v = a.values;
+                let read = |raw: &[f64]| -> PyResult<(f64, f64)> {
+                    let ch = channels_from(raw, "channels")?;
+                    let l = self
+                        .inner
+                        .force_and_cop(&ch)
+                        .map_err(|e| SensorError::new_err(e.to_string()))?;
+                    Ok((l.force_n, l.cop.map_or(f64::NAN, |c| c.x_m)))
+                };
+                match shape.as_slice() {
+                    [CHANNELS] => Ok(read(&v)?.into_pyobject(py)?.into_any().unbind()),
+                    [_, CHANNELS] => {
+                        let (mut f, mut c) = (Vec::new(), Vec::new());
+                        for row in v.chunks(CHANNELS) {
+                            let (fi, ci) = read(row)?;
+                            f.push(fi);
+                            c.push(ci);
+                        }
+                        Ok((readonly_vec(py, f), readonly_vec(py, c))
+                            .into_pyobject(py)?
+                            .into_any()
+                            .unbind())
+                    }
+                    _ => Err(ParameterError::new_err(format!(
+                        "channels has shape {shape:?}; (64,) or (n, 64) is required"
+                    ))),
                 }
-                Ok((readonly_vec(py, f), readonly_vec(py, c))
-                    .into_pyobject(py)?
-                    .into_any()
-                    .unbind())
-            }
-            _ => Err(ParameterError::new_err(format!(
-                "channels has shape {shape:?}; (64,) or (n, 64) is required"
-            ))),
-        }
+            })(),
+        )
     }
 
     /// Raw channels (64,) that read back as `force_n` (N) at `cop_m` (m from the heel; within
@@ -476,14 +536,21 @@ impl Insole {
         cop_m: f64,
         sigma_m: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let mut out = [0.0; CHANNELS];
-        self.inner.synthesize_with_spread(force_n, cop_m, sigma_m, &mut out).map_err(param)?;
-        Ok(readonly_vec(py, out.to_vec()))
+        crate::errors::called(
+            "Insole.synthesize",
+            (|| -> PyResult<_> {
+                let mut out = [0.0; CHANNELS];
+                self.inner
+                    .synthesize_with_spread(force_n, cop_m, sigma_m, &mut out)
+                    .map_err(param)?;
+                Ok(readonly_vec(py, out.to_vec()))
+            })(),
+        )
     }
 
-    fn __repr__(&self) -> String {
-        let (lo, hi) = self.inner.layout.cop_range_m();
-        format!("Insole(64 channels, CoP span {lo}…{hi} m)")
+    fn __repr__(&self, py: Python<'_>) -> String {
+        crate::util::py_repr!(py, "Insole", "channels" => CHANNELS,
+            "cop_range_m" => self.inner.layout.cop_range_m())
     }
 }
 
@@ -492,7 +559,7 @@ impl Insole {
 
 /// The Python names of the tunables: knee-core's table (`SCALAR_TUNABLES`) and `max_state_s`.
 fn tunable_keys() -> String {
-    let mut k: Vec<&str> = SCALAR_TUNABLES.iter().map(|f| f.name).collect();
+    let mut k: Vec<&str> = SCALAR_TUNABLES.iter().map(|f| py_tunable_name(f.name)).collect();
     k.push("max_state_s");
     k.join(", ")
 }
@@ -502,6 +569,21 @@ fn tunables_from(base: Tunables, d: Option<&Bound<'_, PyDict>>) -> PyResult<Tuna
     let Some(d) = d else { return Ok(t) };
     for (k, v) in d.iter() {
         let key: String = k.extract()?;
+        let key = match key.as_str() {
+            // The state machine's unlock command (45° by default), renamed in Python so it is
+            // not confused with the pawl's own release angle (KneeConfig.et_pawl_release_knee_rad).
+            ET_UNLOCK => ET_UNLOCK_CORE.to_string(),
+            ET_UNLOCK_CORE => {
+                let py = d.py();
+                crate::errors::deprecated(
+                    py,
+                    "tunables[\"et_release_knee_rad\"]",
+                    "tunables[\"et_unlock_knee_rad\"]",
+                )?;
+                key
+            }
+            _ => key,
+        };
         let f = || -> PyResult<f64> {
             v.extract::<f64>()
                 .map_err(|_| ParameterError::new_err(format!("tunables[{key:?}] must be a float")))
@@ -530,10 +612,20 @@ fn tunables_from(base: Tunables, d: Option<&Bound<'_, PyDict>>) -> PyResult<Tuna
     Ok(t)
 }
 
+/// The Python name of the state machine's ET unlock angle, and knee-core's (and the daemon
+/// config's) name for it, accepted as a deprecated alias.
+const ET_UNLOCK: &str = "et_unlock_knee_rad";
+const ET_UNLOCK_CORE: &str = "et_release_knee_rad";
+
+/// A tunable's Python name.
+fn py_tunable_name(core: &str) -> &str {
+    if core == ET_UNLOCK_CORE { ET_UNLOCK } else { core }
+}
+
 fn tunables_dict<'py>(py: Python<'py>, t: &Tunables) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     for f in &SCALAR_TUNABLES {
-        d.set_item(f.name, (f.get)(t))?;
+        d.set_item(py_tunable_name(f.name), (f.get)(t))?;
     }
     d.set_item("max_state_s", t.max_state_s.to_vec())?;
     Ok(d)
@@ -648,21 +740,17 @@ impl GaitStep {
         let f = self.out.sound;
         (f.force_n, f.cop_m.unwrap_or(f64::NAN), f.contact, f.valid)
     }
-    fn __repr__(&self) -> String {
-        format!(
-            "GaitStep(state={:?}, wa_lock={}, et_lock={}, events={:?})",
-            self.state(),
-            self.wa_lock(),
-            self.et_lock(),
-            self.out.events.names().collect::<Vec<_>>()
-        )
+    fn __repr__(&self, py: Python<'_>) -> String {
+        crate::util::py_repr!(py, "GaitStep", "state" => self.state(), "wa_lock" => self.wa_lock(),
+            "et_lock" => self.et_lock(), "events" => self.out.events.names().collect::<Vec<_>>())
     }
 }
 
 /// The insole-driven gait-state machine (SW / ES / MS / LS, the Fig. 17 lock schedule, guards and
 /// a stance-safe fallback). `tunables` (the run-time configuration) is a dict with any of
 /// contact_on_n, contact_off_n, contact_sure_on_n (N), debounce_s (s),
-/// cop_threshold_m (m), et_release_knee_rad (rad), max_state_s (4 floats, s),
+/// cop_threshold_m (m), et_unlock_knee_rad (rad; the ET unlock command, 45° by default; the
+/// deprecated alias et_release_knee_rad warns), max_state_s (4 floats, s),
 /// dropout_grace_s (s), force_min_n, force_max_n (N), stuck_s (s); `prosthesis_side` "left" or "right"; the insoles convert raw channels.
 #[pyclass(name = "GaitStateMachine", module = "pyankle")]
 #[derive(Debug, Clone)]
@@ -684,22 +772,27 @@ impl GaitStateMachine {
         left_insole: Option<&Insole>,
         right_insole: Option<&Insole>,
     ) -> PyResult<Self> {
-        let side = match prosthesis_side {
-            "left" => Side::Left,
-            "right" => Side::Right,
-            s => {
-                return Err(ParameterError::new_err(format!(
-                    "prosthesis_side = {s:?}; must be \"left\" or \"right\""
-                )));
-            }
-        };
-        let cfg = GaitConfig {
-            prosthesis_side: side,
-            left_insole: left_insole.map_or_else(CoreInsole::default, |i| i.inner),
-            right_insole: right_insole.map_or_else(CoreInsole::default, |i| i.inner),
-            tunables: tunables_from(Tunables::default(), tunables)?,
-        };
-        CoreMachine::new(cfg).map(|inner| Self { inner }).map_err(param)
+        crate::errors::called(
+            "GaitStateMachine",
+            (|| -> PyResult<_> {
+                let side = match prosthesis_side {
+                    "left" => Side::Left,
+                    "right" => Side::Right,
+                    s => {
+                        return Err(ParameterError::new_err(format!(
+                            "prosthesis_side = {s:?}; must be \"left\" or \"right\""
+                        )));
+                    }
+                };
+                let cfg = GaitConfig {
+                    prosthesis_side: side,
+                    left_insole: left_insole.map_or_else(CoreInsole::default, |i| i.inner),
+                    right_insole: right_insole.map_or_else(CoreInsole::default, |i| i.inner),
+                    tunables: tunables_from(Tunables::default(), tunables)?,
+                };
+                CoreMachine::new(cfg).map(|inner| Self { inner }).map_err(param)
+            })(),
+        )
     }
 
     /// Advances to `t_s` (s). `left`, `right`: 64 raw channels, or a (force_n, cop_m) pair (N, m;
@@ -718,12 +811,17 @@ impl GaitStateMachine {
         right: &Bound<'_, PyAny>,
         knee_angle_rad: f64,
     ) -> PyResult<GaitStep> {
-        let inputs = GaitInputs {
-            left: foot_input(left, "left")?,
-            right: foot_input(right, "right")?,
-            knee_angle_rad,
-        };
-        Ok(GaitStep { out: self.inner.step(t_s, &inputs) })
+        crate::errors::called(
+            "GaitStateMachine.step",
+            (|| -> PyResult<_> {
+                let inputs = GaitInputs {
+                    left: foot_input(left, "left")?,
+                    right: foot_input(right, "right")?,
+                    knee_angle_rad,
+                };
+                Ok(GaitStep { out: self.inner.step(t_s, &inputs) })
+            })(),
+        )
     }
 
     /// Runs a whole recording in one call (the step rules apply sample by sample; the machine
@@ -731,7 +829,8 @@ impl GaitStateMachine {
     /// unknown), (n, 2) rows of (force_n N, cop_m m or NaN), or (n, 64) raw channels.
     /// `knee_angle_rad`: n angles, or one for every sample. GIL released.
     ///
-    /// Returns a dict: "state" (n of "SW", "ES", "MS", "LS", "FB"), "fallback" (n of a reason
+    /// Returns a `StateMachineRun` (a dict with `to_dict()` / `to_pandas()`, picklable): "t_s"
+    /// (the n times, s), "state" (n of "SW", "ES", "MS", "LS", "FB"), "fallback" (n of a reason
     /// or None), "wa_lock", "et_lock" (n bools), "event_bits" (n ints, bit i =
     /// EVENT_NAMES[i]) and "events", a table (dict of equal-length columns) of the contact
     /// events in time order: "event" ("heel_strike" / "toe_off"), "foot" ("left" / "right"),
@@ -745,61 +844,73 @@ impl GaitStateMachine {
         left: &Bound<'py, PyAny>,
         right: &Bound<'py, PyAny>,
         knee_angle_rad: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let (t, scalar) = floats_1d(t_s, "t_s")?;
-        if scalar {
-            return Err(ParameterError::new_err("t_s must be a 1-D array of times, s"));
-        }
-        let n = t.len();
-        let l = foot_inputs(left, "left", n)?;
-        let r = foot_inputs(right, "right", n)?;
-        let (mut k, k_scalar) = floats_1d(knee_angle_rad, "knee_angle_rad")?;
-        if k_scalar {
-            k = vec![k[0]; n];
-        }
-        if k.len() != n {
-            return Err(ParameterError::new_err(format!(
-                "knee_angle_rad has {} samples; t_s has {n}",
-                k.len()
-            )));
-        }
-        let mut m = self.inner;
-        let rec = crate::util::detach(py, || m.run(&t, &l, &r, &k))?.map_err(param)?;
-        self.inner = m;
-        let d = PyDict::new(py);
-        let o = &rec.outputs;
-        d.set_item("state", o.iter().map(|o| o.state.short_name()).collect::<Vec<_>>())?;
-        d.set_item(
-            "fallback",
-            o.iter().map(|o| o.fallback.map(fallback_name)).collect::<Vec<_>>(),
-        )?;
-        let wa: Vec<bool> = o.iter().map(|o| o.commands.wa_lock).collect();
-        let et: Vec<bool> = o.iter().map(|o| o.commands.et_lock).collect();
-        d.set_item("wa_lock", bools(py, &wa))?;
-        d.set_item("et_lock", bools(py, &et))?;
-        d.set_item("event_bits", o.iter().map(|o| o.events.0).collect::<Vec<_>>())?;
-        let ev = PyDict::new(py);
-        let e = &rec.events;
-        let p_side = self.inner.prosthesis_side();
-        ev.set_item("event", e.iter().map(|e| e.kind.name()).collect::<Vec<_>>())?;
-        ev.set_item(
-            "foot",
-            e.iter()
-                .map(|e| if e.foot == Side::Left { "left" } else { "right" })
-                .collect::<Vec<_>>(),
-        )?;
-        ev.set_item("prosthesis", e.iter().map(|e| e.foot == p_side).collect::<Vec<_>>())?;
-        ev.set_item("step", e.iter().map(|e| e.step).collect::<Vec<_>>())?;
-        ev.set_item("stamp_s", readonly_vec(py, e.iter().map(|e| e.stamp_s).collect()))?;
-        ev.set_item("react_s", readonly_vec(py, e.iter().map(|e| e.react_s).collect()))?;
-        d.set_item("events", ev)?;
-        Ok(d)
+    ) -> PyResult<Bound<'py, PyAny>> {
+        crate::errors::called(
+            "GaitStateMachine.run",
+            (|| -> PyResult<_> {
+                let (t, scalar) = floats_1d(t_s, "t_s")?;
+                if scalar {
+                    return Err(ParameterError::new_err("t_s must be a 1-D array of times, s"));
+                }
+                let n = t.len();
+                let l = foot_inputs(left, "left", n)?;
+                let r = foot_inputs(right, "right", n)?;
+                let (mut k, k_scalar) = floats_1d(knee_angle_rad, "knee_angle_rad")?;
+                if k_scalar {
+                    k = vec![k[0]; n];
+                }
+                if k.len() != n {
+                    return Err(ParameterError::new_err(format!(
+                        "knee_angle_rad has {} samples; t_s has {n}",
+                        k.len()
+                    )));
+                }
+                let mut m = self.inner;
+                let rec = crate::util::detach(py, || m.run(&t, &l, &r, &k))?.map_err(param)?;
+                self.inner = m;
+                let d = PyDict::new(py);
+                let o = &rec.outputs;
+                d.set_item("state", o.iter().map(|o| o.state.short_name()).collect::<Vec<_>>())?;
+                d.set_item(
+                    "fallback",
+                    o.iter().map(|o| o.fallback.map(fallback_name)).collect::<Vec<_>>(),
+                )?;
+                let wa: Vec<bool> = o.iter().map(|o| o.commands.wa_lock).collect();
+                let et: Vec<bool> = o.iter().map(|o| o.commands.et_lock).collect();
+                d.set_item("wa_lock", bools(py, &wa))?;
+                d.set_item("et_lock", bools(py, &et))?;
+                d.set_item("event_bits", o.iter().map(|o| o.events.0).collect::<Vec<_>>())?;
+                let ev = PyDict::new(py);
+                let e = &rec.events;
+                let p_side = self.inner.prosthesis_side();
+                ev.set_item("event", e.iter().map(|e| e.kind.name()).collect::<Vec<_>>())?;
+                ev.set_item(
+                    "foot",
+                    e.iter()
+                        .map(|e| if e.foot == Side::Left { "left" } else { "right" })
+                        .collect::<Vec<_>>(),
+                )?;
+                ev.set_item("prosthesis", e.iter().map(|e| e.foot == p_side).collect::<Vec<_>>())?;
+                ev.set_item("step", e.iter().map(|e| e.step).collect::<Vec<_>>())?;
+                ev.set_item("stamp_s", readonly_vec(py, e.iter().map(|e| e.stamp_s).collect()))?;
+                ev.set_item("react_s", readonly_vec(py, e.iter().map(|e| e.react_s).collect()))?;
+                d.set_item("events", ev)?;
+                d.set_item("t_s", readonly_vec(py, t))?;
+                // A dict subclass with to_dict()/to_pandas() that pickles as itself.
+                py.import("pyankle._results")?.getattr("StateMachineRun")?.call1((d,))
+            })(),
+        )
     }
 
     /// Replaces some thresholds (validated; they apply from the next step).
     fn set_tunables(&mut self, tunables: &Bound<'_, PyDict>) -> PyResult<()> {
-        let t = tunables_from(self.inner.tunables(), Some(tunables))?;
-        self.inner.set_tunables(t).map_err(param)
+        crate::errors::called(
+            "GaitStateMachine.set_tunables",
+            (|| -> PyResult<_> {
+                let t = tunables_from(self.inner.tunables(), Some(tunables))?;
+                self.inner.set_tunables(t).map_err(param)
+            })(),
+        )
     }
 
     /// The thresholds in use.
@@ -833,6 +944,21 @@ fn bools<'py>(py: Python<'py>, v: &[bool]) -> Bound<'py, PyArray1<bool>> {
 
 #[pymethods]
 impl EnergyTransfer {
+    /// Pickles as a `EnergyTransfer` (its data; see `pyankle._results`), for `multiprocessing`/`joblib`.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, pyo3::types::PyBytes>,))> {
+        crate::pickle::reduce(slf, &slf.get().inner)
+    }
+
+    /// Rebuilds a pickled `EnergyTransfer` (see `__reduce__`).
+    #[staticmethod]
+    fn _from_state(state: &[u8]) -> PyResult<Self> {
+        Ok(Self {
+            inner: crate::pickle::restore::<energy::EnergyTransfer>(state, "EnergyTransfer")?,
+        })
+    }
+
     /// Time from heel strike, s.
     #[getter]
     fn time_s<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
@@ -1040,15 +1166,14 @@ impl EnergyTransfer {
             energy::CopSource::Winter2009ByStanceFraction => "winter2009_by_stance_fraction",
         }
     }
-    fn __repr__(&self) -> String {
-        format!(
-            "EnergyTransfer(ankle energy {:.2} → {:.2} J, peak power {:.1} → {:.1} W, peak cable force {:.0} N)",
-            self.inner.ankle_energy_without_et_j,
-            self.inner.ankle_energy_with_et_j,
-            self.inner.ankle_peak_power_without_et_w,
-            self.inner.ankle_peak_power_with_et_w,
-            self.inner.peak_cable_force_n
-        )
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let e = &self.inner;
+        crate::util::py_repr!(py, "EnergyTransfer",
+            "ankle_energy_without_et_j" => e.ankle_energy_without_et_j,
+            "ankle_energy_with_et_j" => e.ankle_energy_with_et_j,
+            "ankle_peak_power_without_et_w" => e.ankle_peak_power_without_et_w,
+            "ankle_peak_power_with_et_w" => e.ankle_peak_power_with_et_w,
+            "peak_cable_force_n" => e.peak_cable_force_n)
     }
 }
 
@@ -1077,32 +1202,38 @@ fn energy_transfer(
     tunables: Option<&Bound<'_, PyDict>>,
     maccepa_pretension_m: Option<f64>,
 ) -> PyResult<EnergyTransfer> {
-    let model = match et_model {
-        "torque_matched" => EtModel::TorqueMatched { max_force_n },
-        "stiff_cable" => EtModel::StiffCable,
-        s => {
-            return Err(ParameterError::new_err(format!(
-                "et_model = {s:?}; must be \"torque_matched\" or \"stiff_cable\""
-            )));
-        }
-    };
-    let opts = EnergyOptions {
-        samples_per_stride,
-        et_model: model,
-        tunables: tunables_from(Tunables::default(), tunables)?,
-        maccepa: maccepa_pretension_m.map(|p| (ankle_core::maccepa::Maccepa::cyberlegs_alpha(), p)),
-    };
-    let k = knee.map_or_else(CoreKnee::default, |k| k.inner);
-    let g = &gait.inner;
-    crate::util::detach(py, || energy::energy_transfer(g, &k, &opts))?
-        .map(|inner| EnergyTransfer { inner })
-        .map_err(|e| match e {
-            EnergyError::NotScaled
-            | EnergyError::NoGrf { .. }
-            | EnergyError::NoToeOff { .. }
-            | EnergyError::Gait(_) => GaitDataError::new_err(e.to_string()),
-            _ => ParameterError::new_err(e.to_string()),
-        })
+    crate::errors::called(
+        "pyankle.energy_transfer",
+        (|| -> PyResult<_> {
+            let model = match et_model {
+                "torque_matched" => EtModel::TorqueMatched { max_force_n },
+                "stiff_cable" => EtModel::StiffCable,
+                s => {
+                    return Err(ParameterError::new_err(format!(
+                        "et_model = {s:?}; must be \"torque_matched\" or \"stiff_cable\""
+                    )));
+                }
+            };
+            let opts = EnergyOptions {
+                samples_per_stride,
+                et_model: model,
+                tunables: tunables_from(Tunables::default(), tunables)?,
+                maccepa: maccepa_pretension_m
+                    .map(|p| (ankle_core::maccepa::Maccepa::cyberlegs_alpha(), p)),
+            };
+            let k = knee.map_or_else(CoreKnee::default, |k| k.inner);
+            let g = &gait.inner;
+            crate::util::detach(py, || energy::energy_transfer(g, &k, &opts))?
+                .map(|inner| EnergyTransfer { inner })
+                .map_err(|e| match e {
+                    EnergyError::NotScaled
+                    | EnergyError::NoGrf { .. }
+                    | EnergyError::NoToeOff { .. }
+                    | EnergyError::Gait(_) => GaitDataError::new_err(e.to_string()),
+                    _ => ParameterError::new_err(e.to_string()),
+                })
+        })(),
+    )
 }
 
 /// Scores detected event times against reference times (s): each reference event, in time
@@ -1118,33 +1249,38 @@ fn score_events<'py>(
     reference_s: &Bound<'py, PyAny>,
     tolerance_s: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (det, _) = floats_1d(detected_s, "detected_s")?;
-    let (refs, _) = floats_1d(reference_s, "reference_s")?;
-    if !(tolerance_s.is_finite() && tolerance_s > 0.0) {
-        return Err(ParameterError::new_err(format!(
-            "tolerance_s = {tolerance_s} s is out of range: must be finite and > 0"
-        )));
-    }
-    if let Some(i) = refs.iter().position(|r| !r.is_finite()) {
-        return Err(ParameterError::new_err(format!(
-            "reference_s[{i}] = {} is not finite",
-            refs[i]
-        )));
-    }
-    let s = replay::score_events(&det, &refs, tolerance_s);
-    let d = PyDict::new(py);
-    d.set_item("hits", s.hits)?;
-    d.set_item("misses", s.misses)?;
-    d.set_item("spurious", s.spurious)?;
-    d.set_item("hit_fraction", s.hit_fraction())?;
-    d.set_item("spurious_fraction", s.spurious_fraction())?;
-    d.set_item("median_s", s.error_percentile_s(50.0))?;
-    d.set_item("p10_s", s.error_percentile_s(10.0))?;
-    d.set_item("p90_s", s.error_percentile_s(90.0))?;
-    d.set_item("median_abs_s", s.abs_error_percentile_s(50.0))?;
-    d.set_item("p90_abs_s", s.abs_error_percentile_s(90.0))?;
-    d.set_item("errors_s", readonly_vec(py, s.errors_s))?;
-    Ok(d)
+    crate::errors::called(
+        "pyankle.score_events",
+        (|| -> PyResult<_> {
+            let (det, _) = floats_1d(detected_s, "detected_s")?;
+            let (refs, _) = floats_1d(reference_s, "reference_s")?;
+            if !(tolerance_s.is_finite() && tolerance_s > 0.0) {
+                return Err(ParameterError::new_err(format!(
+                    "tolerance_s = {tolerance_s} s is out of range: must be finite and > 0"
+                )));
+            }
+            if let Some(i) = refs.iter().position(|r| !r.is_finite()) {
+                return Err(ParameterError::new_err(format!(
+                    "reference_s[{i}] = {} is not finite",
+                    refs[i]
+                )));
+            }
+            let s = replay::score_events(&det, &refs, tolerance_s);
+            let d = PyDict::new(py);
+            d.set_item("hits", s.hits)?;
+            d.set_item("misses", s.misses)?;
+            d.set_item("spurious", s.spurious)?;
+            d.set_item("hit_fraction", s.hit_fraction())?;
+            d.set_item("spurious_fraction", s.spurious_fraction())?;
+            d.set_item("median_s", s.error_percentile_s(50.0))?;
+            d.set_item("p10_s", s.error_percentile_s(10.0))?;
+            d.set_item("p90_s", s.error_percentile_s(90.0))?;
+            d.set_item("median_abs_s", s.abs_error_percentile_s(50.0))?;
+            d.set_item("p90_abs_s", s.abs_error_percentile_s(90.0))?;
+            d.set_item("errors_s", readonly_vec(py, s.errors_s))?;
+            Ok(d)
+        })(),
+    )
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 mod errors;
 mod gait;
 mod log;
+mod pickle;
 mod util;
 
 mod maccepa;

@@ -18,7 +18,7 @@ fn param_err(e: impl std::fmt::Display) -> PyErr {
 
 fn stride_err(e: StrideError) -> PyErr {
     match e {
-        StrideError::NotScaled { .. } => gait_err(e),
+        StrideError::NotScaled { .. } => gait_err(format!("{e} (GaitCycle.scaled(mass_kg=...))")),
         _ => param_err(e),
     }
 }
@@ -81,9 +81,14 @@ impl Maccepa {
         text_signature = "(lever_m=pyankle.MACCEPA_DEFAULT_LEVER_M, linkage_m=pyankle.MACCEPA_DEFAULT_LINKAGE_M, spring_n_per_m=pyankle.MACCEPA_DEFAULT_SPRING_N_PER_M)"
     )]
     fn new(lever_m: f64, linkage_m: f64, spring_n_per_m: f64) -> PyResult<Self> {
-        Core::new(MaccepaParams { lever_m, linkage_m, spring_n_per_m })
-            .map(|inner| Self { inner })
-            .map_err(param_err)
+        crate::errors::called(
+            "Maccepa",
+            (|| -> PyResult<_> {
+                Core::new(MaccepaParams { lever_m, linkage_m, spring_n_per_m })
+                    .map(|inner| Self { inner })
+                    .map_err(param_err)
+            })(),
+        )
     }
 
     /// Lever (moment-arm) length B, m.
@@ -117,7 +122,10 @@ impl Maccepa {
         alpha_rad: &Bound<'py, PyAny>,
         pretension_m: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        self.map2(py, alpha_rad, pretension_m, Core::torque)
+        crate::errors::called(
+            "Maccepa.torque",
+            (|| -> PyResult<_> { self.map2(py, alpha_rad, pretension_m, Core::torque) })(),
+        )
     }
 
     /// Stiffness K = dT/dα, N·m/rad (closed form). NaN α propagates, as in `torque`.
@@ -127,7 +135,10 @@ impl Maccepa {
         alpha_rad: &Bound<'py, PyAny>,
         pretension_m: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        self.map2(py, alpha_rad, pretension_m, Core::stiffness)
+        crate::errors::called(
+            "Maccepa.stiffness",
+            (|| -> PyResult<_> { self.map2(py, alpha_rad, pretension_m, Core::stiffness) })(),
+        )
     }
 
     /// Spring energy U = k (P + A + B − C)² / 2, J (T = dU/dα). NaN α propagates, as in `torque`.
@@ -137,7 +148,10 @@ impl Maccepa {
         alpha_rad: &Bound<'py, PyAny>,
         pretension_m: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        self.map2(py, alpha_rad, pretension_m, Core::energy)
+        crate::errors::called(
+            "Maccepa.energy",
+            (|| -> PyResult<_> { self.map2(py, alpha_rad, pretension_m, Core::energy) })(),
+        )
     }
 
     /// Spring force F_k = k (P + A + B − C), N (Eq. 15). NaN α propagates, as in `torque`.
@@ -147,7 +161,10 @@ impl Maccepa {
         alpha_rad: &Bound<'py, PyAny>,
         pretension_m: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        self.map2(py, alpha_rad, pretension_m, Core::spring_force_n)
+        crate::errors::called(
+            "Maccepa.spring_force_n",
+            (|| -> PyResult<_> { self.map2(py, alpha_rad, pretension_m, Core::spring_force_n) })(),
+        )
     }
 
     /// Joint-to-slider distance C(α), m (Eq. 2).
@@ -156,10 +173,15 @@ impl Maccepa {
         py: Python<'py>,
         alpha_rad: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let b = util::broadcast(&[(alpha_rad, "alpha_rad")])?;
-        let m = self.inner;
-        let out = b.cols[0].iter().map(|&a| m.shaft_length_m(a)).collect();
-        shaped(py, out, &b.shape)
+        crate::errors::called(
+            "Maccepa.shaft_length_m",
+            (|| -> PyResult<_> {
+                let b = util::broadcast(&[(alpha_rad, "alpha_rad")])?;
+                let m = self.inner;
+                let out = b.cols[0].iter().map(|&a| m.shaft_length_m(a)).collect();
+                shaped(py, out, &b.shape)
+            })(),
+        )
     }
 
     /// (α*, T_max): the lever angle (rad) where the torque peaks and the peak torque (N·m).
@@ -169,19 +191,24 @@ impl Maccepa {
         py: Python<'py>,
         pretension_m: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let b = util::broadcast(&[(pretension_m, "pretension_m")])?;
-        self.checked_p(&b.cols[0])?;
-        let m = self.inner;
-        let ps = &b.cols[0];
-        let (a, t): (Vec<f64>, Vec<f64>) = crate::util::detach(py, || {
-            ps.iter()
-                .map(|&p| {
-                    let pk = m.peak(p).expect("checked above");
-                    (pk.alpha_rad, pk.torque_nm)
-                })
-                .unzip()
-        })?;
-        Ok((shaped(py, a, &b.shape)?, shaped(py, t, &b.shape)?))
+        crate::errors::called(
+            "Maccepa.peak",
+            (|| -> PyResult<_> {
+                let b = util::broadcast(&[(pretension_m, "pretension_m")])?;
+                self.checked_p(&b.cols[0])?;
+                let m = self.inner;
+                let ps = &b.cols[0];
+                let (a, t): (Vec<f64>, Vec<f64>) = crate::util::detach(py, || {
+                    ps.iter()
+                        .map(|&p| {
+                            let pk = m.peak(p).expect("checked above");
+                            (pk.alpha_rad, pk.torque_nm)
+                        })
+                        .unzip()
+                })?;
+                Ok((shaped(py, a, &b.shape)?, shaped(py, t, &b.shape)?))
+            })(),
+        )
     }
 
     /// Lever angle α (rad) on the rising branch [−α*, α*] with T(α, P) = τ (N·m), to 1e-12 rad.
@@ -197,37 +224,43 @@ impl Maccepa {
         pretension_m: &Bound<'py, PyAny>,
         out_of_reach: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let policy = OutOfReach::from_name(out_of_reach).map_err(param_err)?;
-        let b = util::broadcast(&[(torque_nm, "torque_nm"), (pretension_m, "pretension_m")])?;
-        self.checked_p(&b.cols[1])?;
-        let m = self.inner;
-        let (t, p) = (&b.cols[0], &b.cols[1]);
-        let res: Result<Vec<f64>, InverseError> = util::no_panic(|| {
-            Ok(py.detach(|| {
-                let mut cache: Option<core::MaccepaAt> = None;
-                t.iter()
-                    .zip(p)
-                    .map(|(&tau, &p)| {
-                        let at = match cache {
-                            Some(at) if at.pretension_m() == p => at,
-                            _ => {
-                                let at = m.at(p)?;
-                                cache = Some(at);
-                                at
-                            }
-                        };
-                        at.inverse_with(tau, policy)
-                    })
-                    .collect()
-            }))
-        })?;
-        match res {
-            Ok(v) => shaped(py, v, &b.shape),
-            Err(e @ InverseError::OutOfReach { .. }) => {
-                Err(OutOfReachError::new_err(e.to_string()))
-            }
-            Err(e) => Err(param_err(e)),
-        }
+        crate::errors::called(
+            "Maccepa.inverse",
+            (|| -> PyResult<_> {
+                let policy = OutOfReach::from_name(out_of_reach).map_err(param_err)?;
+                let b =
+                    util::broadcast(&[(torque_nm, "torque_nm"), (pretension_m, "pretension_m")])?;
+                self.checked_p(&b.cols[1])?;
+                let m = self.inner;
+                let (t, p) = (&b.cols[0], &b.cols[1]);
+                let res: Result<Vec<f64>, InverseError> = util::no_panic(|| {
+                    Ok(py.detach(|| {
+                        let mut cache: Option<core::MaccepaAt> = None;
+                        t.iter()
+                            .zip(p)
+                            .map(|(&tau, &p)| {
+                                let at = match cache {
+                                    Some(at) if at.pretension_m() == p => at,
+                                    _ => {
+                                        let at = m.at(p)?;
+                                        cache = Some(at);
+                                        at
+                                    }
+                                };
+                                at.inverse_with(tau, policy)
+                            })
+                            .collect()
+                    }))
+                })?;
+                match res {
+                    Ok(v) => shaped(py, v, &b.shape),
+                    Err(e @ InverseError::OutOfReach { .. }) => {
+                        Err(OutOfReachError::new_err(e.to_string()))
+                    }
+                    Err(e) => Err(param_err(e)),
+                }
+            })(),
+        )
     }
 
     /// The pretension P (m) that gives torque τ (N·m) at lever angle α (rad), for the
@@ -239,18 +272,25 @@ impl Maccepa {
         torque_nm: &Bound<'py, PyAny>,
         alpha_rad: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let b = util::broadcast(&[(torque_nm, "torque_nm"), (alpha_rad, "alpha_rad")])?;
-        checked_alpha(&b.cols[1])?;
-        let m = self.inner;
-        let (t, a) = (&b.cols[0], &b.cols[1]);
-        let res: Result<Vec<f64>, PretensionSolveError> = util::no_panic(|| {
-            Ok(py.detach(|| t.iter().zip(a).map(|(&t, &a)| m.pretension_for(t, a)).collect()))
-        })?;
-        match res {
-            Ok(v) => shaped(py, v, &b.shape),
-            Err(e @ PretensionSolveError::NotFinite { .. }) => Err(param_err(e)),
-            Err(e) => Err(OutOfReachError::new_err(e.to_string())),
-        }
+        crate::errors::called(
+            "Maccepa.pretension_for",
+            (|| -> PyResult<_> {
+                let b = util::broadcast(&[(torque_nm, "torque_nm"), (alpha_rad, "alpha_rad")])?;
+                checked_alpha(&b.cols[1])?;
+                let m = self.inner;
+                let (t, a) = (&b.cols[0], &b.cols[1]);
+                let res: Result<Vec<f64>, PretensionSolveError> = util::no_panic(|| {
+                    Ok(py.detach(|| {
+                        t.iter().zip(a).map(|(&t, &a)| m.pretension_for(t, a)).collect()
+                    }))
+                })?;
+                match res {
+                    Ok(v) => shaped(py, v, &b.shape),
+                    Err(e @ PretensionSolveError::NotFinite { .. }) => Err(param_err(e)),
+                    Err(e) => Err(OutOfReachError::new_err(e.to_string())),
+                }
+            })(),
+        )
     }
 
     /// The actuator tracking a scaled gait's ankle torque at one pretension (m); see
@@ -263,11 +303,16 @@ impl Maccepa {
         pretension_m: f64,
         samples: Option<usize>,
     ) -> PyResult<MaccepaStride> {
-        let g = &gait.inner;
-        let m = self.inner;
-        crate::util::detach(py, || m.stride_with(g, pretension_m, samples))?
-            .map(|inner| MaccepaStride { inner })
-            .map_err(stride_err)
+        crate::errors::called(
+            "Maccepa.stride",
+            (|| -> PyResult<_> {
+                let g = &gait.inner;
+                let m = self.inner;
+                crate::util::detach(py, || m.stride_with(g, pretension_m, samples))?
+                    .map(|inner| MaccepaStride { inner })
+                    .map_err(stride_err)
+            })(),
+        )
     }
 
     fn __repr__(&self) -> String {
@@ -289,6 +334,19 @@ pub struct MaccepaStride {
 
 #[pymethods]
 impl MaccepaStride {
+    /// Pickles as a `MaccepaStride` (its data; see `pyankle._results`), for `multiprocessing`/`joblib`.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, pyo3::types::PyBytes>,))> {
+        crate::pickle::reduce(slf, &slf.get().inner)
+    }
+
+    /// Rebuilds a pickled `MaccepaStride` (see `__reduce__`).
+    #[staticmethod]
+    fn _from_state(state: &[u8]) -> PyResult<Self> {
+        Ok(Self { inner: crate::pickle::restore::<CoreStride>(state, "MaccepaStride")? })
+    }
+
     /// Time since heel strike, s.
     #[getter]
     fn time_s<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
@@ -407,15 +465,11 @@ impl MaccepaStride {
     fn __len__(&self) -> usize {
         self.inner.time_s.len()
     }
-    fn __repr__(&self) -> String {
+    fn __repr__(&self, py: Python<'_>) -> String {
         let s = &self.inner.summary;
-        format!(
-            "MaccepaStride(pretension_m={}, peak_power_w={:.1}, direct_peak_power_w={:.1}, all_reachable={})",
-            s.pretension_m,
-            s.peak_power_w,
-            s.direct_peak_power_w,
-            if s.all_reachable() { "True" } else { "False" }
-        )
+        crate::util::py_repr!(py, "MaccepaStride", "pretension_m" => s.pretension_m,
+            "peak_power_w" => s.peak_power_w, "direct_peak_power_w" => s.direct_peak_power_w,
+            "all_reachable" => s.all_reachable())
     }
 }
 
@@ -442,6 +496,19 @@ impl DesignSearch {
 
 #[pymethods]
 impl DesignSearch {
+    /// Pickles as a `DesignSearch` (its data; see `pyankle._results`), for `multiprocessing`/`joblib`.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, pyo3::types::PyBytes>,))> {
+        crate::pickle::reduce(slf, &slf.get().inner)
+    }
+
+    /// Rebuilds a pickled `DesignSearch` (see `__reduce__`).
+    #[staticmethod]
+    fn _from_state(state: &[u8]) -> PyResult<Self> {
+        Ok(Self { inner: crate::pickle::restore::<CoreSearch>(state, "DesignSearch")? })
+    }
+
     /// Spring rates of the grid, N/m.
     #[getter]
     fn spring_n_per_m<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
@@ -516,13 +583,10 @@ impl DesignSearch {
     fn to_csv(&self) -> String {
         self.inner.to_csv()
     }
-    fn __repr__(&self) -> String {
-        format!(
-            "DesignSearch({} x {} points, best={})",
-            self.inner.spring_n_per_m.len(),
-            self.inner.pretension_m.len(),
-            self.best().map_or("None".to_string(), |(k, p, w)| format!("({k}, {p}, {w:.1})"))
-        )
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let shape = (self.inner.spring_n_per_m.len(), self.inner.pretension_m.len());
+        crate::util::py_repr!(py, "DesignSearch", "shape" => shape, "best" => self.best(),
+            "direct_peak_power_w" => self.inner.direct_peak_power_w)
     }
 }
 
@@ -540,7 +604,10 @@ fn maccepa_stride(
     pretension_m: f64,
     samples: Option<usize>,
 ) -> PyResult<MaccepaStride> {
-    maccepa.stride(py, gait, pretension_m, samples)
+    crate::errors::called(
+        "pyankle.maccepa_stride",
+        (|| -> PyResult<_> { maccepa.stride(py, gait, pretension_m, samples) })(),
+    )
 }
 
 /// Eq. 4 / Fig. 3: the peak actuator power over the (k, P) grid for the linkage (lever_m,
@@ -560,15 +627,22 @@ fn maccepa_design_search(
     p_grid_m: Option<Vec<f64>>,
     samples: Option<usize>,
 ) -> PyResult<DesignSearch> {
-    let ks = k_grid_n_per_m.unwrap_or_else(core::default_spring_grid_n_per_m);
-    let ps = p_grid_m.unwrap_or_else(core::default_pretension_grid_m);
-    let g = &gait.inner;
-    crate::util::detach(py, || core::design_search_with(g, lever_m, linkage_m, &ks, &ps, samples))?
-        .map(|inner| DesignSearch { inner })
-        .map_err(|e| match e {
-            SearchError::Stride(s) => stride_err(s),
-            e => param_err(e),
-        })
+    crate::errors::called(
+        "pyankle.maccepa_design_search",
+        (|| -> PyResult<_> {
+            let ks = k_grid_n_per_m.unwrap_or_else(core::default_spring_grid_n_per_m);
+            let ps = p_grid_m.unwrap_or_else(core::default_pretension_grid_m);
+            let g = &gait.inner;
+            crate::util::detach(py, || {
+                core::design_search_with(g, lever_m, linkage_m, &ks, &ps, samples)
+            })?
+            .map(|inner| DesignSearch { inner })
+            .map_err(|e| match e {
+                SearchError::Stride(s) => stride_err(s),
+                e => param_err(e),
+            })
+        })(),
+    )
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -218,3 +218,21 @@ pub fn finite(v: f64, name: &str) -> PyResult<f64> {
 pub fn detach<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
     no_panic(|| Ok(py.detach(f)))
 }
+
+/// Python's `repr()` of a Rust value converted to Python (`None`, `True`, `'SW'`, `(1.0, 2.0)`).
+pub fn repr_of<'py, T: pyo3::IntoPyObjectExt<'py>>(py: Python<'py>, v: T) -> String {
+    v.into_bound_py_any(py)
+        .ok()
+        .and_then(|o| o.repr().ok().map(|r| r.to_string()))
+        .unwrap_or_else(|| "?".to_string())
+}
+
+/// A Python-style repr, `Name(key=repr(value), …)`: `py_repr!(py, "Name", "key" => value, …)`.
+macro_rules! py_repr {
+    ($py:expr, $name:expr $(, $k:literal => $v:expr)* $(,)?) => {{
+        let parts: Vec<String> =
+            vec![$(format!("{}={}", $k, $crate::util::repr_of($py, $v))),*];
+        format!("{}({})", $name, parts.join(", "))
+    }};
+}
+pub(crate) use py_repr;

@@ -67,7 +67,7 @@ def test_a_cam_range_in_degrees_says_so() -> None:
         (lambda: pyankle.KneeConfig(et_knee_lever_m=50.0), r"et.knee_lever_m = 50 m .*is it in mm\?"),
         (lambda: pyankle.KneeConfig(et_heel_lever_m=35.5), r"et.heel_lever_m = 35.5 m .*is it in mm\?"),
         (
-            lambda: pyankle.KneeConfig(et_release_knee_rad=60.0),
+            lambda: pyankle.KneeConfig(et_pawl_release_knee_rad=60.0),
             r"et.release_knee_rad = 60 rad .*is it in degrees\?",
         ),
         (

@@ -126,7 +126,7 @@ def test_ratchet_follows_extension_blocks_flexion_and_locks_after_the_latency() 
 
 
 def test_et_pawl_releases_itself_past_its_release_angle() -> None:
-    locks = Knee(KneeConfig(servo_latency_s=0.0, et_release_knee_rad=0.7)).locks()
+    locks = Knee(KneeConfig(servo_latency_s=0.0, et_pawl_release_knee_rad=0.7)).locks()
     s = locks.step(0.0, False, True, 0.1, 0.15)
     assert (s.et_lock_knee_rad, s.et_lock_ankle_rad) == (0.1, 0.15)
     assert locks.step(0.1, False, True, 0.69, 0.0).et_locked

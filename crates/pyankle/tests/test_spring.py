@@ -86,10 +86,10 @@ def test_reported_metrics_match_numpy_at_the_returned_coefficients() -> None:
     th, thd, tq, dt = winter80()
     r = pyankle.optimize_parallel_spring(th, thd, tq, dt, 3, (1, 1, 1))
     e, en, pp, tp = numpy_metrics(th, thd, tq, dt, r.coefficients)
-    assert r.positive_energy == pytest.approx(e, rel=1e-12)
-    assert r.negative_energy == pytest.approx(en, rel=1e-12)
-    assert r.peak_positive_power == pytest.approx(pp, rel=1e-12)
-    assert r.peak_torque == pytest.approx(tp, rel=1e-12)
+    assert r.positive_energy_j == pytest.approx(e, rel=1e-12)
+    assert r.negative_energy_j == pytest.approx(en, rel=1e-12)
+    assert r.peak_positive_power_w == pytest.approx(pp, rel=1e-12)
+    assert r.peak_torque_nm == pytest.approx(tp, rel=1e-12)
     assert r.objective == pytest.approx(e + pp + tp, rel=1e-12)
     assert r.solver_objective == pytest.approx(r.objective, rel=1e-6)
     m = pyankle.spring_metrics(th, thd, tq, dt, r.coefficients)
@@ -106,10 +106,10 @@ def test_section_3_3_qualitative_results_hold_on_winter() -> None:
     assert np.all(np.diff(obj) <= 1e-6 * obj[:-1])  # nested degrees never lose
     assert obj[5] > 0.95 * obj[2]  # plateau after n = 3
     p3 = optima[2]
-    assert p3.peak_torque < 0.6 * none.peak_torque  # large reduction against no spring
-    assert p3.peak_positive_power < 0.5 * none.peak_positive_power
+    assert p3.peak_torque_nm < 0.6 * none.peak_torque_nm  # large reduction against no spring
+    assert p3.peak_positive_power_w < 0.5 * none.peak_positive_power_w
     t_only = pyankle.optimize_parallel_spring(th, thd, tq, dt, 3, (0, 0, 1))
-    assert t_only.peak_torque < p3.peak_torque and t_only.peak_positive_power > p3.peak_positive_power
+    assert t_only.peak_torque_nm < p3.peak_torque_nm and t_only.peak_positive_power_w > p3.peak_positive_power_w
 
 
 def test_table2_rows_scale_with_mass_and_carry_labels() -> None:

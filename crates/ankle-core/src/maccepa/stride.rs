@@ -66,7 +66,7 @@ use crate::interp::{InterpError, PeriodicSpline};
 pub enum StrideError {
     /// The gait's torques are still per kg.
     #[error(
-        "MACCEPA stride analysis needs torques in N·m, but gait `{name}` is per kg; scale it to a body mass first (GaitCycle::scaled_to)"
+        "MACCEPA stride analysis needs torques in N·m, but gait `{name}` is per kg; scale it to a body mass first"
     )]
     NotScaled { name: String },
     /// The pretension is invalid.
@@ -116,7 +116,7 @@ pub enum SearchError {
 }
 
 /// The figures of one stride (see the module docs). SI units.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StrideSummary {
     /// The pretension analysed, m.
     pub pretension_m: f64,
@@ -149,7 +149,7 @@ impl StrideSummary {
 }
 
 /// The per-sample trajectories of one stride (see the module docs). SI units.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MaccepaStride {
     /// Stride duration (the period of every trajectory), s.
     pub stride_s: f64,
@@ -439,7 +439,7 @@ pub fn default_pretension_grid_m() -> Vec<f64> {
 }
 
 /// One point of the design search.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DesignPoint {
     /// Spring rate, N/m.
     pub spring_n_per_m: f64,
@@ -450,7 +450,7 @@ pub struct DesignPoint {
 }
 
 /// The peak actuator power over a `(k, P)` grid (Eq. 4, Fig. 3).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DesignSearch {
     /// The grid axes: spring rates (N/m) and pretensions (m).
     pub spring_n_per_m: Vec<f64>,

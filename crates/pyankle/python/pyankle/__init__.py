@@ -105,8 +105,11 @@ from .client import Client, ControlError, SetResult, Tunable
 
 # --- results out: to_dict / to_pandas / pickling; own data in: datasets ---
 from . import _results, datasets
-from ._results import ResultRecord
+from ._results import ResultRecord, StateMachineRun
 from .log import export_parquet
+
+# --- sweeps over parameters, subjects and speeds (the Rust calls release the GIL) ---
+from .sweep import SweepResult, sweep
 
 _results.install(
     [GaitCycle, MaccepaStride, DesignSearch, SpringOptimum, EnergyTransfer, MotorTrajectory, BenchAnalysis],
@@ -191,8 +194,12 @@ __all__ = [
     "Tunable",
     # results out, data in
     "ResultRecord",
+    "StateMachineRun",
     "datasets",
     "export_parquet",
+    # sweeps
+    "SweepResult",
+    "sweep",
 ]
 
 del _pyankle

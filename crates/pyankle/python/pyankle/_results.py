@@ -5,10 +5,13 @@ DataFrame of the per-sample arrays (the 1-D arrays of the most common length), t
 ``df.attrs``; a 2-D grid (``DesignSearch``) comes as a long table indexed by its two axes.
 pandas and pyarrow are optional extras: ``pip install 'pyankle[pandas]'`` / ``'pyankle[arrow]'``.
 
-Pickling: ``GaitCycle`` rebuilds itself bit for bit from its source columns (Rust). The other
-results pickle as their ``to_dict()`` and unpickle as a :class:`ResultRecord` with the same
-attribute names (a read-only record; the model methods stay with the live object), which is what
-a ``multiprocessing``/``joblib`` sweep needs to bring results back.
+Pickling: every result pickles as its own class. ``GaitCycle`` rebuilds itself bit for bit from
+its source columns; the other native results (``MaccepaStride``, ``DesignSearch``,
+``SpringOptimum``, ``EnergyTransfer``, ``MotorTrajectory``, ``BenchAnalysis``) carry their Rust
+data (every float exact, NaN included) and come back with the same arrays and methods, which is
+what a ``multiprocessing``/``joblib`` sweep needs to bring results back. A state-machine run
+(:class:`StateMachineRun`) is a dict and pickles as one. :class:`ResultRecord` remains for
+pickles written by earlier versions.
 """
 
 from __future__ import annotations
@@ -35,9 +38,16 @@ def _arrow() -> Any:
     return pyarrow
 
 
+def _deprecated(descriptor: Any) -> bool:
+    return (getattr(descriptor, "__doc__", None) or "").startswith("Deprecated alias")
+
+
 def _properties(cls: type) -> list:
+    """The class's public properties, deprecated aliases left out."""
     return sorted(
-        k for k, v in vars(cls).items() if not k.startswith("_") and type(v).__name__ == "getset_descriptor"
+        k
+        for k, v in vars(cls).items()
+        if not k.startswith("_") and type(v).__name__ == "getset_descriptor" and not _deprecated(v)
     )
 
 
@@ -105,8 +115,38 @@ class ResultRecord:
         return f"ResultRecord({self.kind}, {len(self._data)} fields)"
 
 
-def _record_reduce(self: Any) -> Any:
-    return (ResultRecord, (type(self).__name__, to_dict(self)))
+class StateMachineRun(dict):
+    """The result of ``GaitStateMachine.run``: a dict (its keys are documented there) with
+    ``to_dict()`` and ``to_pandas()``; it pickles as itself.
+
+    Per-sample keys (n values each): ``t_s`` (s), ``state``, ``fallback``, ``wa_lock``,
+    ``et_lock``, ``event_bits``; ``events`` is a table (a dict of equal-length columns) of the
+    contact events, ``stamp_s`` and ``react_s`` in s.
+    """
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The run as a plain dict (a shallow copy; ``events`` copied too)."""
+        d = dict(self)
+        if isinstance(d.get("events"), dict):
+            d["events"] = dict(d["events"])
+        return d
+
+    def to_pandas(self) -> Any:
+        """One row per sample (index ``t_s``, s); the contact events in ``df.attrs["events"]``
+        as a DataFrame. Needs pandas."""
+        pd = _pandas()
+        cols = {k: v for k, v in self.items() if k not in ("events", "t_s")}
+        df = pd.DataFrame(cols, index=pd.Index(np.asarray(self["t_s"]), name="t_s") if "t_s" in self else None)
+        df.attrs["events"] = pd.DataFrame(dict(self.get("events", {})))
+        return df
+
+    def __reduce__(self) -> Any:
+        return (StateMachineRun, (dict(self),))
+
+    def __repr__(self) -> str:
+        n = len(self.get("state", ()))
+        e = len(self.get("events", {}).get("event", ()))
+        return f"StateMachineRun(samples={n}, events={e})"
 
 
 def install(classes: list, gait_cycle: type) -> None:
@@ -115,5 +155,3 @@ def install(classes: list, gait_cycle: type) -> None:
         if "to_dict" not in vars(cls):
             cls.to_dict = to_dict
         cls.to_pandas = to_pandas
-        if cls is not gait_cycle:
-            cls.__reduce__ = _record_reduce
