@@ -249,18 +249,22 @@ impl GaitCycle {
     fn __len__(&self) -> usize {
         self.inner.len()
     }
+    /// Time since heel strike per sample, s (0 … stride_s).
     #[getter]
     fn time_s<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         readonly_vec(py, self.inner.time_s())
     }
+    /// Gait percentage per sample, % (0 = heel strike, 100 = the next).
     #[getter]
     fn gait_pct<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         readonly(py, self.inner.gait_pct())
     }
+    /// Ankle angle per sample, rad (dorsiflexion positive).
     #[getter]
     fn ankle_angle_rad<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         readonly(py, self.inner.ankle_angle_rad())
     }
+    /// Ankle angular velocity per sample, rad/s.
     #[getter]
     fn ankle_velocity_rad_s<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         readonly(py, self.inner.ankle_velocity_rad_s())
@@ -270,10 +274,12 @@ impl GaitCycle {
     fn ankle_torque_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         readonly(py, self.inner.ankle_torque_nm())
     }
+    /// Knee angle per sample, rad (flexion positive; NaN without knee data).
     #[getter]
     fn knee_angle_rad<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         readonly(py, self.inner.knee_angle_rad())
     }
+    /// Knee angular velocity per sample, rad/s (NaN without knee data).
     #[getter]
     fn knee_velocity_rad_s<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         readonly(py, self.inner.knee_velocity_rad_s())
@@ -288,6 +294,7 @@ impl GaitCycle {
     fn grf_vertical_n<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.inner.grf_vertical_n().map(|v| readonly(py, v))
     }
+    /// Horizontal (fore-aft) ground reaction force, N/kg before scaling, N after; None where the data have no GRF.
     #[getter]
     fn grf_horizontal_n<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.inner.grf_horizontal_n().map(|v| readonly(py, v))
@@ -297,6 +304,7 @@ impl GaitCycle {
     fn cop_from_heel_m<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.inner.cop_from_heel_m().map(|v| readonly(py, v))
     }
+    /// Whether the foot is on the ground, per sample (bool).
     #[getter]
     fn contact<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
         readonly_bool(py, self.inner.contact())

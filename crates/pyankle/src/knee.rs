@@ -1105,10 +1105,20 @@ impl EnergyTransfer {
     fn capped_samples(&self) -> usize {
         self.inner.capped_samples
     }
-    /// Ankle actuator positive work per stride (without ET, with ET), J.
+    /// Ankle actuator positive energy E⁺ = Σ max(P, 0) Δt per stride (without ET, with ET), J.
     #[getter]
-    fn ankle_energy_j(&self) -> (f64, f64) {
+    fn ankle_positive_energy_j(&self) -> (f64, f64) {
         (self.inner.ankle_energy_without_et_j, self.inner.ankle_energy_with_et_j)
+    }
+    /// Deprecated alias of `ankle_positive_energy_j` (J); warns DeprecationWarning.
+    #[getter]
+    fn ankle_energy_j(&self, py: Python<'_>) -> PyResult<(f64, f64)> {
+        crate::errors::deprecated(
+            py,
+            "EnergyTransfer.ankle_energy_j",
+            "EnergyTransfer.ankle_positive_energy_j",
+        )?;
+        Ok(self.ankle_positive_energy_j())
     }
     /// Ankle actuator peak power (without ET, with ET), W.
     #[getter]
@@ -1130,10 +1140,21 @@ impl EnergyTransfer {
     fn maccepa_pretension_m(&self) -> Option<f64> {
         self.inner.maccepa.as_ref().map(|m| m.pretension_m)
     }
-    /// MACCEPA motor positive work per stride (without ET, with ET), J.
+    /// MACCEPA motor positive energy E⁺ per stride (without ET, with ET), J; None without the
+    /// MACCEPA figures.
     #[getter]
-    fn maccepa_energy_j(&self) -> Option<(f64, f64)> {
+    fn maccepa_positive_energy_j(&self) -> Option<(f64, f64)> {
         self.inner.maccepa.as_ref().map(|m| (m.energy_without_et_j, m.energy_with_et_j))
+    }
+    /// Deprecated alias of `maccepa_positive_energy_j` (J); warns DeprecationWarning.
+    #[getter]
+    fn maccepa_energy_j(&self, py: Python<'_>) -> PyResult<Option<(f64, f64)>> {
+        crate::errors::deprecated(
+            py,
+            "EnergyTransfer.maccepa_energy_j",
+            "EnergyTransfer.maccepa_positive_energy_j",
+        )?;
+        Ok(self.maccepa_positive_energy_j())
     }
     /// MACCEPA motor peak power max |P| (without ET, with ET), W.
     #[getter]
@@ -1169,10 +1190,8 @@ impl EnergyTransfer {
     fn __repr__(&self, py: Python<'_>) -> String {
         let e = &self.inner;
         crate::util::py_repr!(py, "EnergyTransfer",
-            "ankle_energy_without_et_j" => e.ankle_energy_without_et_j,
-            "ankle_energy_with_et_j" => e.ankle_energy_with_et_j,
-            "ankle_peak_power_without_et_w" => e.ankle_peak_power_without_et_w,
-            "ankle_peak_power_with_et_w" => e.ankle_peak_power_with_et_w,
+            "ankle_positive_energy_j" => (e.ankle_energy_without_et_j, e.ankle_energy_with_et_j),
+            "ankle_peak_power_w" => (e.ankle_peak_power_without_et_w, e.ankle_peak_power_with_et_w),
             "peak_cable_force_n" => e.peak_cable_force_n)
     }
 }

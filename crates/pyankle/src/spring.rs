@@ -544,22 +544,27 @@ impl Cam {
     fn coefficients<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         readonly_vec(py, self.inner.spring().coefficients().to_vec())
     }
+    /// Follower spring rate, N/m.
     #[getter]
     fn follower_rate_n_per_m(&self) -> f64 {
         self.inner.follower_rate_n_per_m()
     }
+    /// The cam constant c, m² (the ankle-core `cam` docs).
     #[getter]
     fn c_m2(&self) -> f64 {
         self.inner.c_m2()
     }
+    /// Prime-circle radius R_p, m.
     #[getter]
     fn prime_radius_m(&self) -> f64 {
         self.inner.prime_radius_m()
     }
+    /// Roller radius R_f, m.
     #[getter]
     fn roller_radius_m(&self) -> f64 {
         self.inner.roller_radius_m()
     }
+    /// Follower eccentricity d, m.
     #[getter]
     fn eccentricity_m(&self) -> f64 {
         self.inner.eccentricity_m()

@@ -144,7 +144,7 @@ def test_the_energy_transfers_maccepa_figures_are_the_stride_analysis() -> None:
     s = pyankle.Maccepa().stride(g.resampled(1000), pyankle.MACCEPA_DEFAULT_PRETENSION_M)
     assert r.maccepa_pretension_m == s.pretension_m
     assert r.maccepa_peak_power_w == (s.peak_power_w, s.peak_power_w)
-    assert r.maccepa_energy_j == (s.positive_energy_j, s.positive_energy_j)
+    assert r.maccepa_positive_energy_j == (s.positive_energy_j, s.positive_energy_j)
     np.testing.assert_array_equal(r.maccepa_power_without_et_w, s.actuator_power_w)
     assert abs(s.peak_power_w - 198.1) < 0.05  # the stride module's paper table
 

@@ -293,7 +293,7 @@ def test_energy_transfer_on_winter1991_beside_the_paper() -> None:
     # Paper Fig. 9: −30 % energy, −25 % peak power. Our inferred design: see the Rust docs.
     assert 0.15 < r.energy_reduction < 0.45
     assert 0.10 < r.peak_power_reduction < 0.40
-    e0, e1 = r.ankle_energy_j
+    e0, e1 = r.ankle_positive_energy_j
     assert e0 - e1 <= r.cable_work_to_ankle_j + 1e-9
     assert r.cop_source == "winter2009_by_stance_fraction"
     assert not np.any(r.wa_locked & r.et_locked)
@@ -306,14 +306,14 @@ def test_energy_transfer_on_winter1991_beside_the_paper() -> None:
 def test_without_et_the_maccepa_case_matches_the_direct_drive_bookkeeping() -> None:
     g = GaitCycle.winter1991().scaled(mass_kg=80, stride_s=1.0)
     r = energy_transfer(g, tunables={"cop_threshold_m": 0.49})  # ET never locks
-    e0, e1 = r.maccepa_energy_j
+    e0, e1 = r.maccepa_positive_energy_j
     assert e0 == e1 and r.maccepa_pretension_m == 0.007
     # The MACCEPA's net motor work equals the joint's (∮T dα = 0), computed here with numpy.
     w = r.maccepa_power_without_et_w
     assert float(np.sum(w)) * g.stride_s / len(w) == pytest.approx(
         float(np.sum(r.ankle_power_without_et_w)) * g.stride_s / len(w), rel=2e-3
     )
-    assert energy_transfer(g, maccepa_pretension_m=None).maccepa_energy_j is None
+    assert energy_transfer(g, maccepa_pretension_m=None).maccepa_positive_energy_j is None
 
 
 def test_energy_transfer_errors_are_typed() -> None:

@@ -112,7 +112,7 @@ from .log import export_parquet
 from .sweep import SweepResult, sweep
 
 _results.install(
-    [GaitCycle, MaccepaStride, DesignSearch, SpringOptimum, EnergyTransfer, MotorTrajectory, BenchAnalysis],
+    [GaitCycle, MaccepaStride, DesignSearch, SpringOptimum, EnergyTransfer, MotorTrajectory, BenchAnalysis, SpringMetrics],
     GaitCycle,
 )
 

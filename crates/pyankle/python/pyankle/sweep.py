@@ -107,10 +107,12 @@ def sweep(
     ``max_workers``: pool size (default: the CPU count). ``errors``: "raise" or "record".
     Returns a :class:`SweepResult` (a list of row dicts, ``.to_pandas()`` for a DataFrame).
 
+    ```pycon
     >>> import pyankle
     >>> rows = pyankle.sweep(lambda a, b: {"sum": a + b}, a=[1, 2], b=[10, 20])
     >>> [r["sum"] for r in rows]
     [11, 21, 12, 22]
+    ```
     """
     if executor not in _EXECUTORS:
         raise ValueError(f"sweep: executor={executor!r}; choose one of {', '.join(_EXECUTORS)}")
