@@ -241,7 +241,7 @@ impl GaitCycle {
     fn mass_kg(&self) -> Option<f64> {
         self.inner.mass_kg()
     }
-    /// Gait percentage of toe-off in the source data (None without GRF or contact data).
+    /// Toe-off in the source data, % of the stride (None without GRF or contact data).
     #[getter]
     fn toe_off_pct(&self) -> Option<f64> {
         self.inner.toe_off_pct()

@@ -323,7 +323,7 @@ impl Knee {
         )
     }
 
-    /// The parameters.
+    /// The parameters, a KneeConfig (SI).
     #[getter]
     fn config(&self) -> KneeConfig {
         KneeConfig { inner: *self.inner.config() }
@@ -463,7 +463,7 @@ impl Insole {
     fn y_m<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         readonly_vec(py, self.inner.layout.y_m().to_vec())
     }
-    /// Calibration offsets, raw units.
+    /// Calibration offsets per channel, in raw sensor units (dimensionless counts).
     #[getter]
     fn offset<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         readonly_vec(py, self.inner.calibration.offset().to_vec())
@@ -692,23 +692,23 @@ pub struct GaitStep {
 
 #[pymethods]
 impl GaitStep {
-    /// "SW", "ES", "MS", "LS" or "FB" (the fallback).
+    /// The gait state (a name): "SW", "ES", "MS", "LS" or "FB" (the fallback).
     #[getter]
     fn state(&self) -> &'static str {
         self.out.state.short_name()
     }
-    /// Why the machine is in the fallback: "startup", "timeout", "impossible_sequence",
+    /// Why the machine is in the fallback (a name): "startup", "timeout", "impossible_sequence",
     /// "sensor_dropout", "clock_fault"; None outside it.
     #[getter]
     fn fallback(&self) -> Option<&'static str> {
         self.out.fallback.map(fallback_name)
     }
-    /// WA lock command.
+    /// Whether the WA lock is commanded (bool).
     #[getter]
     fn wa_lock(&self) -> bool {
         self.out.commands.wa_lock
     }
-    /// ET lock command.
+    /// Whether the ET lock is commanded (bool).
     #[getter]
     fn et_lock(&self) -> bool {
         self.out.commands.et_lock
@@ -718,7 +718,7 @@ impl GaitStep {
     fn events<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         PyList::new(py, self.out.events.names())
     }
-    /// The events as a bit set (bit i = `GaitStateMachine.EVENT_NAMES[i]`).
+    /// The events as a bit set, an int (bit i = `GaitStateMachine.EVENT_NAMES[i]`).
     #[getter]
     fn event_bits(&self) -> u32 {
         self.out.events.0
@@ -913,7 +913,7 @@ impl GaitStateMachine {
         )
     }
 
-    /// The thresholds in use.
+    /// The thresholds in use: a dict of the tunables by name, SI (N, s, m, rad).
     #[getter]
     fn tunables<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         tunables_dict(py, &self.inner.tunables())
@@ -964,7 +964,7 @@ impl EnergyTransfer {
     fn time_s<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         readonly_vec(py, self.inner.time_s.clone())
     }
-    /// Gait percentage.
+    /// Gait percentage per sample, %.
     #[getter]
     fn gait_pct<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         readonly_vec(py, self.inner.gait_pct.clone())
@@ -1125,12 +1125,12 @@ impl EnergyTransfer {
     fn ankle_peak_power_w(&self) -> (f64, f64) {
         (self.inner.ankle_peak_power_without_et_w, self.inner.ankle_peak_power_with_et_w)
     }
-    /// 1 − E⁺_with / E⁺_without (the paper: ≈ 0.30).
+    /// 1 − E⁺_with / E⁺_without, dimensionless fraction (the paper: ≈ 0.30).
     #[getter]
     fn energy_reduction(&self) -> f64 {
         self.inner.energy_reduction()
     }
-    /// 1 − P_peak,with / P_peak,without (the paper: ≈ 0.25).
+    /// 1 − P_peak,with / P_peak,without, dimensionless fraction (the paper: ≈ 0.25).
     #[getter]
     fn peak_power_reduction(&self) -> f64 {
         self.inner.peak_power_reduction()
@@ -1179,7 +1179,7 @@ impl EnergyTransfer {
     fn maccepa_power_with_et_w<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.inner.maccepa.as_ref().map(|m| readonly_vec(py, m.power_with_et_w.clone()))
     }
-    /// "measured" or "winter2009_by_stance_fraction": the CoP that drove the schedule.
+    /// The CoP that drove the schedule (a name): "measured" or "winter2009_by_stance_fraction".
     #[getter]
     fn cop_source(&self) -> &'static str {
         match self.inner.cop_source {

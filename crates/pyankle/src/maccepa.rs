@@ -546,7 +546,7 @@ impl DesignSearch {
         a.readwrite().make_nonwriteable();
         Ok(a)
     }
-    /// The best reachable point (spring_n_per_m, pretension_m, peak_power_w), or None.
+    /// The best reachable point (spring_n_per_m N/m, pretension_m m, peak_power_w W), or None.
     #[getter]
     fn best(&self) -> Option<(f64, f64, f64)> {
         self.inner.best.map(|b| (b.spring_n_per_m, b.pretension_m, b.peak_power_w))

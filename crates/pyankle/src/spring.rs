@@ -222,7 +222,7 @@ impl SpringOptimum {
     fn degree(&self) -> usize {
         self.inner.spring.degree()
     }
-    /// (w1, w2, w3).
+    /// The weights used (w1, w2, w3), dimensionless.
     #[getter]
     fn weights(&self) -> (f64, f64, f64) {
         let w = self.inner.weights;
@@ -284,7 +284,7 @@ impl SpringOptimum {
         crate::errors::deprecated(py, "SpringOptimum.peak_torque", "SpringOptimum.peak_torque_nm")?;
         Ok(self.inner.metrics.peak_torque_nm)
     }
-    /// Eq 8 evaluated at the returned coefficients.
+    /// Eq 8 evaluated at the returned coefficients (w1 E⁺ + w2 P⁺ + w3 T_peak: J, W and N·m weighted, dimensionless weights).
     #[getter]
     fn objective(&self) -> f64 {
         self.inner.objective
@@ -294,7 +294,7 @@ impl SpringOptimum {
     fn solver_objective(&self) -> f64 {
         self.inner.solver_objective
     }
-    /// "solved" or "almost_solved".
+    /// The solver status: "solved" or "almost_solved".
     #[getter]
     fn status(&self) -> &'static str {
         self.inner.status.as_str()

@@ -285,7 +285,7 @@ _UNIT_SUFFIX = {
 _UNITLESS = re.compile(
     r"\b(whether|true|false|name|names|number of|count|samples?|index|indices|dimensionless|"
     r"ratio|fraction|status|iterations|degree|dict|str|string|list|bool|reduction|per sample|"
-    r"state|mode|config|layout|limits?)\b",
+    r"state|mode|config|layout|limits?|int|SI)\b",
     re.IGNORECASE,
 )
 _UNIT = re.compile(r"(rad|N·m|N/m|\bN\b|\bm\b|\bs\b|\bW\b|\bJ\b|kg|%|\bA\b|\bV\b|Ω|Hz|m²|/kg)")

@@ -28,7 +28,7 @@ def test_a_geometry_in_millimetres_says_so() -> None:
     # The issue: Maccepa(lever_m=70, linkage_m=100) gave 2.4e7 N·m.
     with pytest.raises(
         ParameterError,
-        match=r"^MACCEPA lever_m = 70 m is implausible for a prosthesis lever \(must be in \[5e-3, 0.5\] m\): is it in mm\?$",
+        match=r"^Maccepa: MACCEPA lever_m = 70 m is implausible for a prosthesis lever \(must be in \[5e-3, 0.5\] m\): is it in mm\?$",
     ):
         Maccepa(lever_m=70, linkage_m=100)
 

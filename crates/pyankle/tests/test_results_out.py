@@ -41,11 +41,11 @@ def test_a_multiprocessing_sweep_matches_the_serial_one() -> None:
     assert par == [_stride_peak_power(m) for m in masses]
 
 
-def test_result_classes_pickle_as_records_with_their_fields() -> None:
+def test_result_classes_pickle_as_themselves_with_their_fields() -> None:
     g = GaitCycle.winter1991().scaled(mass_kg=80.0, stride_s=1.0)
     s = pyankle.maccepa_stride(pyankle.Maccepa(), g, 0.007)
     r = pickle.loads(pickle.dumps(s))
-    assert r.kind == "MaccepaStride"
+    assert type(r) is pyankle.MaccepaStride
     np.testing.assert_array_equal(r.torque_nm, s.torque_nm)
     assert r.peak_power_w == s.peak_power_w
     df = s.to_pandas()
