@@ -1029,3 +1029,24 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod serde_tests {
+    use super::{MAX_DEGREE, ParallelSpring};
+    use serde::Deserialize;
+    use serde::de::value::{Error, SeqDeserializer};
+
+    fn decode(k: Vec<f64>) -> Result<ParallelSpring, Error> {
+        ParallelSpring::deserialize(SeqDeserializer::<_, Error>::new(k.into_iter()))
+    }
+
+    #[test]
+    fn a_deserialised_spring_is_validated_like_new() {
+        assert_eq!(decode(vec![41.0, 301.0]).unwrap().coefficients(), &[41.0, 301.0]);
+        let e = decode(vec![0.0; MAX_DEGREE + 2]).unwrap_err().to_string();
+        assert!(e.contains("12 coefficients") && e.contains("limit is degree 10"), "{e}");
+        let e = decode(vec![1.0, f64::NAN]).unwrap_err().to_string();
+        assert!(e.contains("k_1 is NaN"), "{e}");
+        assert!(decode(vec![]).is_err());
+    }
+}

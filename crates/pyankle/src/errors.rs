@@ -44,13 +44,13 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-/// `r` with its error's message prefixed by the Python call that raised it
+/// `f()` with its error's message prefixed by the Python call that raised it
 /// (`"GaitCycle.scaled: gait mass_kg = -1 is out of range: …"`), the exception type kept, so the
 /// message names what the user called rather than the Rust function behind it. The outermost
 /// call wins (`maccepa_stride` calling `Maccepa.stride` reports `pyankle.maccepa_stride`): the
 /// unprefixed message travels in the exception's `_pyankle_raw` attribute.
-pub fn called<T>(call: &str, r: PyResult<T>) -> PyResult<T> {
-    r.map_err(|e| {
+pub fn called<T>(call: &str, f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    f().map_err(|e| {
         Python::attach(|py| {
             let value = e.value(py);
             let raw = match value.getattr("_pyankle_raw").and_then(|r| r.extract::<String>()) {

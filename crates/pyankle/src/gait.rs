@@ -36,17 +36,14 @@ impl GaitCycle {
     /// (a path that is not a regular file, e.g. a FIFO, is refused before it is opened).
     #[staticmethod]
     fn from_csv(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
-        crate::errors::called(
-            "GaitCycle.from_csv",
-            (|| -> PyResult<_> {
-                crate::util::regular_file(&path).map_err(gait_err)?;
-                crate::util::no_panic(|| {
-                    crate::util::detach(py, || Core::from_csv(&path))?
-                        .map(|inner| Self { inner })
-                        .map_err(gait_err)
-                })
-            })(),
-        )
+        crate::errors::called("GaitCycle.from_csv", || -> PyResult<_> {
+            crate::util::regular_file(&path).map_err(gait_err)?;
+            crate::util::no_panic(|| {
+                crate::util::detach(py, || Core::from_csv(&path))?
+                    .map(|inner| Self { inner })
+                    .map_err(gait_err)
+            })
+        })
     }
 
     /// A cycle from your own arrays (same validation as `from_csv`): `gait_pct` (0…100 % with the
@@ -72,29 +69,26 @@ impl GaitCycle {
         stride_s: Option<f64>,
         name: &str,
     ) -> PyResult<Self> {
-        crate::errors::called(
-            "GaitCycle.from_arrays",
-            (|| -> PyResult<_> {
-                py.detach(|| {
-                    Core::from_arrays(
-                        name,
-                        gait_pct.as_deref(),
-                        time_s.as_deref(),
-                        &ankle_angle_rad,
-                        &ankle_torque_nm,
-                        knee_angle_rad.as_deref(),
-                        knee_torque_nm.as_deref(),
-                        grf_vertical_n.as_deref(),
-                        cop_from_heel_m.as_deref(),
-                        mass_kg,
-                        per_kg,
-                        stride_s,
-                    )
-                })
-                .map(|inner| Self { inner })
-                .map_err(gait_err)
-            })(),
-        )
+        crate::errors::called("GaitCycle.from_arrays", || -> PyResult<_> {
+            py.detach(|| {
+                Core::from_arrays(
+                    name,
+                    gait_pct.as_deref(),
+                    time_s.as_deref(),
+                    &ankle_angle_rad,
+                    &ankle_torque_nm,
+                    knee_angle_rad.as_deref(),
+                    knee_torque_nm.as_deref(),
+                    grf_vertical_n.as_deref(),
+                    cop_from_heel_m.as_deref(),
+                    mass_kg,
+                    per_kg,
+                    stride_s,
+                )
+            })
+            .map(|inner| Self { inner })
+            .map_err(gait_err)
+        })
     }
 
     /// Whether the data have knee angle and torque (without, the knee arrays are NaN).
@@ -206,24 +200,18 @@ impl GaitCycle {
     /// The same stride for a user of `mass_kg` walking one stride in `stride_s` seconds.
     #[pyo3(signature = (*, mass_kg=None, stride_s=None))]
     fn scaled(&self, mass_kg: Option<f64>, stride_s: Option<f64>) -> PyResult<Self> {
-        crate::errors::called(
-            "GaitCycle.scaled",
-            (|| -> PyResult<_> {
-                self.inner.scaled(mass_kg, stride_s).map(|inner| Self { inner }).map_err(gait_err)
-            })(),
-        )
+        crate::errors::called("GaitCycle.scaled", || -> PyResult<_> {
+            self.inner.scaled(mass_kg, stride_s).map(|inner| Self { inner }).map_err(gait_err)
+        })
     }
 
     /// The stride sampled at `n` uniform points of the periodic spline.
     fn resampled(&self, py: Python<'_>, n: usize) -> PyResult<Self> {
-        crate::errors::called(
-            "GaitCycle.resampled",
-            (|| -> PyResult<_> {
-                crate::util::detach(py, || self.inner.resampled(n))?
-                    .map(|inner| Self { inner })
-                    .map_err(gait_err)
-            })(),
-        )
+        crate::errors::called("GaitCycle.resampled", || -> PyResult<_> {
+            crate::util::detach(py, || self.inner.resampled(n))?
+                .map(|inner| Self { inner })
+                .map_err(gait_err)
+        })
     }
 
     /// Name of the data set.
@@ -336,24 +324,21 @@ impl GaitCycle {
         py: Python<'py>,
         phase: f64,
     ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
-        crate::errors::called(
-            "GaitCycle.sample",
-            (|| -> PyResult<_> {
-                let s = self.inner.sample(crate::util::finite(phase, "phase")?);
-                let d = pyo3::types::PyDict::new(py);
-                d.set_item("ankle_angle_rad", s.ankle_angle_rad)?;
-                d.set_item("ankle_velocity_rad_s", s.ankle_velocity_rad_s)?;
-                d.set_item("ankle_torque_nm", s.ankle_torque_nm)?;
-                d.set_item("knee_angle_rad", s.knee_angle_rad)?;
-                d.set_item("knee_velocity_rad_s", s.knee_velocity_rad_s)?;
-                d.set_item("knee_torque_nm", s.knee_torque_nm)?;
-                d.set_item("grf_vertical_n", s.grf_vertical_n)?;
-                d.set_item("grf_horizontal_n", s.grf_horizontal_n)?;
-                d.set_item("cop_from_heel_m", s.cop_from_heel_m)?;
-                d.set_item("contact", s.contact)?;
-                Ok(d)
-            })(),
-        )
+        crate::errors::called("GaitCycle.sample", || -> PyResult<_> {
+            let s = self.inner.sample(crate::util::finite(phase, "phase")?);
+            let d = pyo3::types::PyDict::new(py);
+            d.set_item("ankle_angle_rad", s.ankle_angle_rad)?;
+            d.set_item("ankle_velocity_rad_s", s.ankle_velocity_rad_s)?;
+            d.set_item("ankle_torque_nm", s.ankle_torque_nm)?;
+            d.set_item("knee_angle_rad", s.knee_angle_rad)?;
+            d.set_item("knee_velocity_rad_s", s.knee_velocity_rad_s)?;
+            d.set_item("knee_torque_nm", s.knee_torque_nm)?;
+            d.set_item("grf_vertical_n", s.grf_vertical_n)?;
+            d.set_item("grf_horizontal_n", s.grf_horizontal_n)?;
+            d.set_item("cop_from_heel_m", s.cop_from_heel_m)?;
+            d.set_item("contact", s.contact)?;
+            Ok(d)
+        })
     }
     fn __repr__(&self, py: Python<'_>) -> String {
         let g = &self.inner;

@@ -84,60 +84,55 @@ impl KneeConfig {
         servo_latency_s: Option<f64>,
         et_release_knee_rad: Option<f64>,
     ) -> PyResult<Self> {
-        crate::errors::called(
-            "KneeConfig",
-            (|| -> PyResult<_> {
-                let d = CoreConfig::default();
-                // The pawl's own release angle (60° by default), not the state machine's unlock command
-                // (the tunable `et_unlock_knee_rad`, 45°): the old name meant both.
-                let et_pawl_release_knee_rad = match (et_pawl_release_knee_rad, et_release_knee_rad)
-                {
-                    (Some(_), Some(_)) => {
-                        return Err(ParameterError::new_err(
-                            "KneeConfig: give et_pawl_release_knee_rad, not also its deprecated alias et_release_knee_rad",
-                        ));
-                    }
-                    (None, Some(v)) => {
-                        crate::errors::deprecated(
-                            py,
-                            "KneeConfig(et_release_knee_rad=...)",
-                            "KneeConfig(et_pawl_release_knee_rad=...)",
-                        )?;
-                        Some(v)
-                    }
-                    (v, None) => v,
-                };
-                let bl = BaselineSpring {
-                    thigh_point_m: baseline_thigh_point_m
-                        .map_or(d.baseline.thigh_point_m, |p| [p.0, p.1]),
-                    shank_point_m: baseline_shank_point_m
-                        .map_or(d.baseline.shank_point_m, |p| [p.0, p.1]),
-                    stiffness_n_per_m: baseline_stiffness_n_per_m
-                        .unwrap_or(d.baseline.stiffness_n_per_m),
-                    free_length_m: baseline_free_length_m.unwrap_or(d.baseline.free_length_m),
-                };
-                let wa = WaSpring {
-                    stiffness_n_per_m: wa_stiffness_n_per_m.unwrap_or(d.wa.stiffness_n_per_m),
-                    lever_m: wa_lever_m.unwrap_or(d.wa.lever_m),
-                };
-                let et = EtCable {
-                    stiffness_n_per_m: et_stiffness_n_per_m.unwrap_or(d.et.stiffness_n_per_m),
-                    knee_lever_m: et_knee_lever_m.unwrap_or(d.et.knee_lever_m),
-                    release_knee_rad: et_pawl_release_knee_rad.unwrap_or(d.et.release_knee_rad),
-                    heel_lever_m: et_heel_lever_m.unwrap_or(d.et.heel_lever_m),
-                    heel_lever_angle_rad: et_heel_lever_angle_rad
-                        .unwrap_or(d.et.heel_lever_angle_rad),
-                };
-                let inner = CoreConfig {
-                    baseline: bl,
-                    wa,
-                    et,
-                    servo_latency_s: servo_latency_s.unwrap_or(d.servo_latency_s),
-                };
-                CoreKnee::new(inner).map_err(param)?;
-                Ok(Self { inner })
-            })(),
-        )
+        crate::errors::called("KneeConfig", || -> PyResult<_> {
+            let d = CoreConfig::default();
+            // The pawl's own release angle (60° by default), not the state machine's unlock command
+            // (the tunable `et_unlock_knee_rad`, 45°): the old name meant both.
+            let et_pawl_release_knee_rad = match (et_pawl_release_knee_rad, et_release_knee_rad) {
+                (Some(_), Some(_)) => {
+                    return Err(ParameterError::new_err(
+                        "KneeConfig: give et_pawl_release_knee_rad, not also its deprecated alias et_release_knee_rad",
+                    ));
+                }
+                (None, Some(v)) => {
+                    crate::errors::deprecated(
+                        py,
+                        "KneeConfig(et_release_knee_rad=...)",
+                        "KneeConfig(et_pawl_release_knee_rad=...)",
+                    )?;
+                    Some(v)
+                }
+                (v, None) => v,
+            };
+            let bl = BaselineSpring {
+                thigh_point_m: baseline_thigh_point_m
+                    .map_or(d.baseline.thigh_point_m, |p| [p.0, p.1]),
+                shank_point_m: baseline_shank_point_m
+                    .map_or(d.baseline.shank_point_m, |p| [p.0, p.1]),
+                stiffness_n_per_m: baseline_stiffness_n_per_m
+                    .unwrap_or(d.baseline.stiffness_n_per_m),
+                free_length_m: baseline_free_length_m.unwrap_or(d.baseline.free_length_m),
+            };
+            let wa = WaSpring {
+                stiffness_n_per_m: wa_stiffness_n_per_m.unwrap_or(d.wa.stiffness_n_per_m),
+                lever_m: wa_lever_m.unwrap_or(d.wa.lever_m),
+            };
+            let et = EtCable {
+                stiffness_n_per_m: et_stiffness_n_per_m.unwrap_or(d.et.stiffness_n_per_m),
+                knee_lever_m: et_knee_lever_m.unwrap_or(d.et.knee_lever_m),
+                release_knee_rad: et_pawl_release_knee_rad.unwrap_or(d.et.release_knee_rad),
+                heel_lever_m: et_heel_lever_m.unwrap_or(d.et.heel_lever_m),
+                heel_lever_angle_rad: et_heel_lever_angle_rad.unwrap_or(d.et.heel_lever_angle_rad),
+            };
+            let inner = CoreConfig {
+                baseline: bl,
+                wa,
+                et,
+                servo_latency_s: servo_latency_s.unwrap_or(d.servo_latency_s),
+            };
+            CoreKnee::new(inner).map_err(param)?;
+            Ok(Self { inner })
+        })
     }
 
     /// The default geometry with the 5 N/mm baseline spring of the amputee trials.
@@ -201,35 +196,32 @@ impl LockState {
         et_lock_knee_rad: Option<f64>,
         et_lock_ankle_rad: Option<f64>,
     ) -> PyResult<Self> {
-        crate::errors::called(
-            "LockState",
-            (|| -> PyResult<_> {
-                let finite = |name: &str, v: f64| {
-                    if v.is_finite() {
-                        Ok(v)
-                    } else {
-                        Err(ParameterError::new_err(format!("{name} = {v} rad must be finite")))
-                    }
-                };
-                let wa = match wa_rest_rad {
-                    Some(r) => WaState::Locked { rest_rad: finite("wa_rest_rad", r)? },
-                    None => WaState::Unlocked,
-                };
-                let et = match (et_lock_knee_rad, et_lock_ankle_rad) {
-                    (Some(k), Some(a)) => EtState::Locked {
-                        knee_rad: finite("et_lock_knee_rad", k)?,
-                        ankle_rad: finite("et_lock_ankle_rad", a)?,
-                    },
-                    (None, None) => EtState::Unlocked,
-                    _ => {
-                        return Err(ParameterError::new_err(
-                            "et_lock_knee_rad and et_lock_ankle_rad must be given together (the ET lock point)",
-                        ));
-                    }
-                };
-                Ok(Self { inner: CoreLockState { wa, et } })
-            })(),
-        )
+        crate::errors::called("LockState", || -> PyResult<_> {
+            let finite = |name: &str, v: f64| {
+                if v.is_finite() {
+                    Ok(v)
+                } else {
+                    Err(ParameterError::new_err(format!("{name} = {v} rad must be finite")))
+                }
+            };
+            let wa = match wa_rest_rad {
+                Some(r) => WaState::Locked { rest_rad: finite("wa_rest_rad", r)? },
+                None => WaState::Unlocked,
+            };
+            let et = match (et_lock_knee_rad, et_lock_ankle_rad) {
+                (Some(k), Some(a)) => EtState::Locked {
+                    knee_rad: finite("et_lock_knee_rad", k)?,
+                    ankle_rad: finite("et_lock_ankle_rad", a)?,
+                },
+                (None, None) => EtState::Unlocked,
+                _ => {
+                    return Err(ParameterError::new_err(
+                        "et_lock_knee_rad and et_lock_ankle_rad must be given together (the ET lock point)",
+                    ));
+                }
+            };
+            Ok(Self { inner: CoreLockState { wa, et } })
+        })
     }
     /// Whether the WA ratchet is locked.
     #[getter]
@@ -314,13 +306,10 @@ impl Knee {
     #[new]
     #[pyo3(signature = (config=None))]
     fn new(config: Option<&KneeConfig>) -> PyResult<Self> {
-        crate::errors::called(
-            "Knee",
-            (|| -> PyResult<_> {
-                let c = config.map_or_else(CoreConfig::default, |c| c.inner);
-                CoreKnee::new(c).map(|inner| Self { inner }).map_err(param)
-            })(),
-        )
+        crate::errors::called("Knee", || -> PyResult<_> {
+            let c = config.map_or_else(CoreConfig::default, |c| c.inner);
+            CoreKnee::new(c).map(|inner| Self { inner }).map_err(param)
+        })
     }
 
     /// The parameters, a KneeConfig (SI).
@@ -342,59 +331,56 @@ impl Knee {
         ankle_angle_rad: &Bound<'py, PyAny>,
         locks: Option<&LockState>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        crate::errors::called(
-            "Knee.torque",
-            (|| -> PyResult<_> {
-                let (k, ks) = floats_1d(knee_angle_rad, "knee_angle_rad")?;
-                let (a, as_) = floats_1d(ankle_angle_rad, "ankle_angle_rad")?;
-                let n = k.len().max(a.len());
-                if (k.len() != n && k.len() != 1) || (a.len() != n && a.len() != 1) {
-                    return Err(ParameterError::new_err(format!(
-                        "knee_angle_rad has {} values and ankle_angle_rad {}: they must have one length (or be floats)",
-                        k.len(),
-                        a.len()
-                    )));
+        crate::errors::called("Knee.torque", || -> PyResult<_> {
+            let (k, ks) = floats_1d(knee_angle_rad, "knee_angle_rad")?;
+            let (a, as_) = floats_1d(ankle_angle_rad, "ankle_angle_rad")?;
+            let n = k.len().max(a.len());
+            if (k.len() != n && k.len() != 1) || (a.len() != n && a.len() != 1) {
+                return Err(ParameterError::new_err(format!(
+                    "knee_angle_rad has {} values and ankle_angle_rad {}: they must have one length (or be floats)",
+                    k.len(),
+                    a.len()
+                )));
+            }
+            let ls = locks.map_or_else(CoreLockState::default, |l| l.inner);
+            let mut cols: [Vec<f64>; 9] = Default::default();
+            for i in 0..n {
+                let t = self.inner.torque(k[i.min(k.len() - 1)], a[i.min(a.len() - 1)], &ls);
+                for (c, v) in cols.iter_mut().zip([
+                    t.total_nm,
+                    t.wa_nm,
+                    t.bl_nm,
+                    t.et_nm,
+                    t.ankle_et_nm,
+                    t.cable_force_n,
+                    t.wa_energy_j,
+                    t.bl_energy_j,
+                    t.cable_energy_j,
+                ]) {
+                    c.push(v);
                 }
-                let ls = locks.map_or_else(CoreLockState::default, |l| l.inner);
-                let mut cols: [Vec<f64>; 9] = Default::default();
-                for i in 0..n {
-                    let t = self.inner.torque(k[i.min(k.len() - 1)], a[i.min(a.len() - 1)], &ls);
-                    for (c, v) in cols.iter_mut().zip([
-                        t.total_nm,
-                        t.wa_nm,
-                        t.bl_nm,
-                        t.et_nm,
-                        t.ankle_et_nm,
-                        t.cable_force_n,
-                        t.wa_energy_j,
-                        t.bl_energy_j,
-                        t.cable_energy_j,
-                    ]) {
-                        c.push(v);
-                    }
+            }
+            let names = [
+                "total_nm",
+                "wa_nm",
+                "bl_nm",
+                "et_nm",
+                "ankle_et_nm",
+                "cable_force_n",
+                "wa_energy_j",
+                "bl_energy_j",
+                "cable_energy_j",
+            ];
+            let d = PyDict::new(py);
+            for (name, c) in names.iter().zip(cols) {
+                if ks && as_ {
+                    d.set_item(name, c[0])?;
+                } else {
+                    d.set_item(name, readonly_vec(py, c))?;
                 }
-                let names = [
-                    "total_nm",
-                    "wa_nm",
-                    "bl_nm",
-                    "et_nm",
-                    "ankle_et_nm",
-                    "cable_force_n",
-                    "wa_energy_j",
-                    "bl_energy_j",
-                    "cable_energy_j",
-                ];
-                let d = PyDict::new(py);
-                for (name, c) in names.iter().zip(cols) {
-                    if ks && as_ {
-                        d.set_item(name, c[0])?;
-                    } else {
-                        d.set_item(name, readonly_vec(py, c))?;
-                    }
-                }
-                Ok(d)
-            })(),
-        )
+            }
+            Ok(d)
+        })
     }
 
     /// Fresh, unlocked lock models with this knee's servo latency and ET release angle.
@@ -430,28 +416,25 @@ impl Insole {
         layout: Option<(Bound<'_, PyAny>, Bound<'_, PyAny>)>,
         calibration: Option<(Bound<'_, PyAny>, Bound<'_, PyAny>)>,
     ) -> PyResult<Self> {
-        crate::errors::called(
-            "Insole",
-            (|| -> PyResult<_> {
-                let l = match layout {
-                    Some((x, y)) => InsoleLayout::new(
-                        &floats_1d(&x, "layout[0] (x_m)")?.0,
-                        &floats_1d(&y, "layout[1] (y_m)")?.0,
-                    )
-                    .map_err(param)?,
-                    None => InsoleLayout::default(),
-                };
-                let c = match calibration {
-                    Some((o, g)) => InsoleCalibration::new(
-                        &floats_1d(&o, "calibration[0] (offset)")?.0,
-                        &floats_1d(&g, "calibration[1] (gain_n_per_unit)")?.0,
-                    )
-                    .map_err(param)?,
-                    None => InsoleCalibration::default(),
-                };
-                Ok(Self { inner: CoreInsole::new(l, c) })
-            })(),
-        )
+        crate::errors::called("Insole", || -> PyResult<_> {
+            let l = match layout {
+                Some((x, y)) => InsoleLayout::new(
+                    &floats_1d(&x, "layout[0] (x_m)")?.0,
+                    &floats_1d(&y, "layout[1] (y_m)")?.0,
+                )
+                .map_err(param)?,
+                None => InsoleLayout::default(),
+            };
+            let c = match calibration {
+                Some((o, g)) => InsoleCalibration::new(
+                    &floats_1d(&o, "calibration[0] (offset)")?.0,
+                    &floats_1d(&g, "calibration[1] (gain_n_per_unit)")?.0,
+                )
+                .map_err(param)?,
+                None => InsoleCalibration::default(),
+            };
+            Ok(Self { inner: CoreInsole::new(l, c) })
+        })
     }
     /// Sensor positions along the foot, m.
     #[getter]
@@ -487,40 +470,37 @@ impl Insole {
         py: Python<'py>,
         channels: &Bound<'py, PyAny>,
     ) -> PyResult<Py<PyAny>> {
-        crate::errors::called(
-            "Insole.force_and_cop",
-            (|| -> PyResult<_> {
-                let a = floats(channels, "channels")?;
-                let shape = a.shape.unwrap_or_default();
-                let v = a.values;
-                let read = |raw: &[f64]| -> PyResult<(f64, f64)> {
-                    let ch = channels_from(raw, "channels")?;
-                    let l = self
-                        .inner
-                        .force_and_cop(&ch)
-                        .map_err(|e| SensorError::new_err(e.to_string()))?;
-                    Ok((l.force_n, l.cop.map_or(f64::NAN, |c| c.x_m)))
-                };
-                match shape.as_slice() {
-                    [CHANNELS] => Ok(read(&v)?.into_pyobject(py)?.into_any().unbind()),
-                    [_, CHANNELS] => {
-                        let (mut f, mut c) = (Vec::new(), Vec::new());
-                        for row in v.chunks(CHANNELS) {
-                            let (fi, ci) = read(row)?;
-                            f.push(fi);
-                            c.push(ci);
-                        }
-                        Ok((readonly_vec(py, f), readonly_vec(py, c))
-                            .into_pyobject(py)?
-                            .into_any()
-                            .unbind())
+        crate::errors::called("Insole.force_and_cop", || -> PyResult<_> {
+            let a = floats(channels, "channels")?;
+            let shape = a.shape.unwrap_or_default();
+            let v = a.values;
+            let read = |raw: &[f64]| -> PyResult<(f64, f64)> {
+                let ch = channels_from(raw, "channels")?;
+                let l = self
+                    .inner
+                    .force_and_cop(&ch)
+                    .map_err(|e| SensorError::new_err(e.to_string()))?;
+                Ok((l.force_n, l.cop.map_or(f64::NAN, |c| c.x_m)))
+            };
+            match shape.as_slice() {
+                [CHANNELS] => Ok(read(&v)?.into_pyobject(py)?.into_any().unbind()),
+                [_, CHANNELS] => {
+                    let (mut f, mut c) = (Vec::new(), Vec::new());
+                    for row in v.chunks(CHANNELS) {
+                        let (fi, ci) = read(row)?;
+                        f.push(fi);
+                        c.push(ci);
                     }
-                    _ => Err(ParameterError::new_err(format!(
-                        "channels has shape {shape:?}; (64,) or (n, 64) is required"
-                    ))),
+                    Ok((readonly_vec(py, f), readonly_vec(py, c))
+                        .into_pyobject(py)?
+                        .into_any()
+                        .unbind())
                 }
-            })(),
-        )
+                _ => Err(ParameterError::new_err(format!(
+                    "channels has shape {shape:?}; (64,) or (n, 64) is required"
+                ))),
+            }
+        })
     }
 
     /// Raw channels (64,) that read back as `force_n` (N) at `cop_m` (m from the heel; within
@@ -536,16 +516,11 @@ impl Insole {
         cop_m: f64,
         sigma_m: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        crate::errors::called(
-            "Insole.synthesize",
-            (|| -> PyResult<_> {
-                let mut out = [0.0; CHANNELS];
-                self.inner
-                    .synthesize_with_spread(force_n, cop_m, sigma_m, &mut out)
-                    .map_err(param)?;
-                Ok(readonly_vec(py, out.to_vec()))
-            })(),
-        )
+        crate::errors::called("Insole.synthesize", || -> PyResult<_> {
+            let mut out = [0.0; CHANNELS];
+            self.inner.synthesize_with_spread(force_n, cop_m, sigma_m, &mut out).map_err(param)?;
+            Ok(readonly_vec(py, out.to_vec()))
+        })
     }
 
     fn __repr__(&self, py: Python<'_>) -> String {
@@ -772,27 +747,24 @@ impl GaitStateMachine {
         left_insole: Option<&Insole>,
         right_insole: Option<&Insole>,
     ) -> PyResult<Self> {
-        crate::errors::called(
-            "GaitStateMachine",
-            (|| -> PyResult<_> {
-                let side = match prosthesis_side {
-                    "left" => Side::Left,
-                    "right" => Side::Right,
-                    s => {
-                        return Err(ParameterError::new_err(format!(
-                            "prosthesis_side = {s:?}; must be \"left\" or \"right\""
-                        )));
-                    }
-                };
-                let cfg = GaitConfig {
-                    prosthesis_side: side,
-                    left_insole: left_insole.map_or_else(CoreInsole::default, |i| i.inner),
-                    right_insole: right_insole.map_or_else(CoreInsole::default, |i| i.inner),
-                    tunables: tunables_from(Tunables::default(), tunables)?,
-                };
-                CoreMachine::new(cfg).map(|inner| Self { inner }).map_err(param)
-            })(),
-        )
+        crate::errors::called("GaitStateMachine", || -> PyResult<_> {
+            let side = match prosthesis_side {
+                "left" => Side::Left,
+                "right" => Side::Right,
+                s => {
+                    return Err(ParameterError::new_err(format!(
+                        "prosthesis_side = {s:?}; must be \"left\" or \"right\""
+                    )));
+                }
+            };
+            let cfg = GaitConfig {
+                prosthesis_side: side,
+                left_insole: left_insole.map_or_else(CoreInsole::default, |i| i.inner),
+                right_insole: right_insole.map_or_else(CoreInsole::default, |i| i.inner),
+                tunables: tunables_from(Tunables::default(), tunables)?,
+            };
+            CoreMachine::new(cfg).map(|inner| Self { inner }).map_err(param)
+        })
     }
 
     /// Advances to `t_s` (s). `left`, `right`: 64 raw channels, or a (force_n, cop_m) pair (N, m;
@@ -811,17 +783,14 @@ impl GaitStateMachine {
         right: &Bound<'_, PyAny>,
         knee_angle_rad: f64,
     ) -> PyResult<GaitStep> {
-        crate::errors::called(
-            "GaitStateMachine.step",
-            (|| -> PyResult<_> {
-                let inputs = GaitInputs {
-                    left: foot_input(left, "left")?,
-                    right: foot_input(right, "right")?,
-                    knee_angle_rad,
-                };
-                Ok(GaitStep { out: self.inner.step(t_s, &inputs) })
-            })(),
-        )
+        crate::errors::called("GaitStateMachine.step", || -> PyResult<_> {
+            let inputs = GaitInputs {
+                left: foot_input(left, "left")?,
+                right: foot_input(right, "right")?,
+                knee_angle_rad,
+            };
+            Ok(GaitStep { out: self.inner.step(t_s, &inputs) })
+        })
     }
 
     /// Runs a whole recording in one call (the step rules apply sample by sample; the machine
@@ -845,72 +814,66 @@ impl GaitStateMachine {
         right: &Bound<'py, PyAny>,
         knee_angle_rad: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        crate::errors::called(
-            "GaitStateMachine.run",
-            (|| -> PyResult<_> {
-                let (t, scalar) = floats_1d(t_s, "t_s")?;
-                if scalar {
-                    return Err(ParameterError::new_err("t_s must be a 1-D array of times, s"));
-                }
-                let n = t.len();
-                let l = foot_inputs(left, "left", n)?;
-                let r = foot_inputs(right, "right", n)?;
-                let (mut k, k_scalar) = floats_1d(knee_angle_rad, "knee_angle_rad")?;
-                if k_scalar {
-                    k = vec![k[0]; n];
-                }
-                if k.len() != n {
-                    return Err(ParameterError::new_err(format!(
-                        "knee_angle_rad has {} samples; t_s has {n}",
-                        k.len()
-                    )));
-                }
-                let mut m = self.inner;
-                let rec = crate::util::detach(py, || m.run(&t, &l, &r, &k))?.map_err(param)?;
-                self.inner = m;
-                let d = PyDict::new(py);
-                let o = &rec.outputs;
-                d.set_item("state", o.iter().map(|o| o.state.short_name()).collect::<Vec<_>>())?;
-                d.set_item(
-                    "fallback",
-                    o.iter().map(|o| o.fallback.map(fallback_name)).collect::<Vec<_>>(),
-                )?;
-                let wa: Vec<bool> = o.iter().map(|o| o.commands.wa_lock).collect();
-                let et: Vec<bool> = o.iter().map(|o| o.commands.et_lock).collect();
-                d.set_item("wa_lock", bools(py, &wa))?;
-                d.set_item("et_lock", bools(py, &et))?;
-                d.set_item("event_bits", o.iter().map(|o| o.events.0).collect::<Vec<_>>())?;
-                let ev = PyDict::new(py);
-                let e = &rec.events;
-                let p_side = self.inner.prosthesis_side();
-                ev.set_item("event", e.iter().map(|e| e.kind.name()).collect::<Vec<_>>())?;
-                ev.set_item(
-                    "foot",
-                    e.iter()
-                        .map(|e| if e.foot == Side::Left { "left" } else { "right" })
-                        .collect::<Vec<_>>(),
-                )?;
-                ev.set_item("prosthesis", e.iter().map(|e| e.foot == p_side).collect::<Vec<_>>())?;
-                ev.set_item("step", e.iter().map(|e| e.step).collect::<Vec<_>>())?;
-                ev.set_item("stamp_s", readonly_vec(py, e.iter().map(|e| e.stamp_s).collect()))?;
-                ev.set_item("react_s", readonly_vec(py, e.iter().map(|e| e.react_s).collect()))?;
-                d.set_item("events", ev)?;
-                d.set_item("t_s", readonly_vec(py, t))?;
-                // A dict subclass with to_dict()/to_pandas() that pickles as itself.
-                py.import("pyankle._results")?.getattr("StateMachineRun")?.call1((d,))
-            })(),
-        )
+        crate::errors::called("GaitStateMachine.run", || -> PyResult<_> {
+            let (t, scalar) = floats_1d(t_s, "t_s")?;
+            if scalar {
+                return Err(ParameterError::new_err("t_s must be a 1-D array of times, s"));
+            }
+            let n = t.len();
+            let l = foot_inputs(left, "left", n)?;
+            let r = foot_inputs(right, "right", n)?;
+            let (mut k, k_scalar) = floats_1d(knee_angle_rad, "knee_angle_rad")?;
+            if k_scalar {
+                k = vec![k[0]; n];
+            }
+            if k.len() != n {
+                return Err(ParameterError::new_err(format!(
+                    "knee_angle_rad has {} samples; t_s has {n}",
+                    k.len()
+                )));
+            }
+            let mut m = self.inner;
+            let rec = crate::util::detach(py, || m.run(&t, &l, &r, &k))?.map_err(param)?;
+            self.inner = m;
+            let d = PyDict::new(py);
+            let o = &rec.outputs;
+            d.set_item("state", o.iter().map(|o| o.state.short_name()).collect::<Vec<_>>())?;
+            d.set_item(
+                "fallback",
+                o.iter().map(|o| o.fallback.map(fallback_name)).collect::<Vec<_>>(),
+            )?;
+            let wa: Vec<bool> = o.iter().map(|o| o.commands.wa_lock).collect();
+            let et: Vec<bool> = o.iter().map(|o| o.commands.et_lock).collect();
+            d.set_item("wa_lock", bools(py, &wa))?;
+            d.set_item("et_lock", bools(py, &et))?;
+            d.set_item("event_bits", o.iter().map(|o| o.events.0).collect::<Vec<_>>())?;
+            let ev = PyDict::new(py);
+            let e = &rec.events;
+            let p_side = self.inner.prosthesis_side();
+            ev.set_item("event", e.iter().map(|e| e.kind.name()).collect::<Vec<_>>())?;
+            ev.set_item(
+                "foot",
+                e.iter()
+                    .map(|e| if e.foot == Side::Left { "left" } else { "right" })
+                    .collect::<Vec<_>>(),
+            )?;
+            ev.set_item("prosthesis", e.iter().map(|e| e.foot == p_side).collect::<Vec<_>>())?;
+            ev.set_item("step", e.iter().map(|e| e.step).collect::<Vec<_>>())?;
+            ev.set_item("stamp_s", readonly_vec(py, e.iter().map(|e| e.stamp_s).collect()))?;
+            ev.set_item("react_s", readonly_vec(py, e.iter().map(|e| e.react_s).collect()))?;
+            d.set_item("events", ev)?;
+            d.set_item("t_s", readonly_vec(py, t))?;
+            // A dict subclass with to_dict()/to_pandas() that pickles as itself.
+            py.import("pyankle._results")?.getattr("StateMachineRun")?.call1((d,))
+        })
     }
 
     /// Replaces some thresholds (validated; they apply from the next step).
     fn set_tunables(&mut self, tunables: &Bound<'_, PyDict>) -> PyResult<()> {
-        crate::errors::called(
-            "GaitStateMachine.set_tunables",
-            (|| -> PyResult<_> {
-                let t = tunables_from(self.inner.tunables(), Some(tunables))?;
-                self.inner.set_tunables(t).map_err(param)
-            })(),
-        )
+        crate::errors::called("GaitStateMachine.set_tunables", || -> PyResult<_> {
+            let t = tunables_from(self.inner.tunables(), Some(tunables))?;
+            self.inner.set_tunables(t).map_err(param)
+        })
     }
 
     /// The thresholds in use: a dict of the tunables by name, SI (N, s, m, rad).
@@ -1221,38 +1184,35 @@ fn energy_transfer(
     tunables: Option<&Bound<'_, PyDict>>,
     maccepa_pretension_m: Option<f64>,
 ) -> PyResult<EnergyTransfer> {
-    crate::errors::called(
-        "pyankle.energy_transfer",
-        (|| -> PyResult<_> {
-            let model = match et_model {
-                "torque_matched" => EtModel::TorqueMatched { max_force_n },
-                "stiff_cable" => EtModel::StiffCable,
-                s => {
-                    return Err(ParameterError::new_err(format!(
-                        "et_model = {s:?}; must be \"torque_matched\" or \"stiff_cable\""
-                    )));
-                }
-            };
-            let opts = EnergyOptions {
-                samples_per_stride,
-                et_model: model,
-                tunables: tunables_from(Tunables::default(), tunables)?,
-                maccepa: maccepa_pretension_m
-                    .map(|p| (ankle_core::maccepa::Maccepa::cyberlegs_alpha(), p)),
-            };
-            let k = knee.map_or_else(CoreKnee::default, |k| k.inner);
-            let g = &gait.inner;
-            crate::util::detach(py, || energy::energy_transfer(g, &k, &opts))?
-                .map(|inner| EnergyTransfer { inner })
-                .map_err(|e| match e {
-                    EnergyError::NotScaled
-                    | EnergyError::NoGrf { .. }
-                    | EnergyError::NoToeOff { .. }
-                    | EnergyError::Gait(_) => GaitDataError::new_err(e.to_string()),
-                    _ => ParameterError::new_err(e.to_string()),
-                })
-        })(),
-    )
+    crate::errors::called("pyankle.energy_transfer", || -> PyResult<_> {
+        let model = match et_model {
+            "torque_matched" => EtModel::TorqueMatched { max_force_n },
+            "stiff_cable" => EtModel::StiffCable,
+            s => {
+                return Err(ParameterError::new_err(format!(
+                    "et_model = {s:?}; must be \"torque_matched\" or \"stiff_cable\""
+                )));
+            }
+        };
+        let opts = EnergyOptions {
+            samples_per_stride,
+            et_model: model,
+            tunables: tunables_from(Tunables::default(), tunables)?,
+            maccepa: maccepa_pretension_m
+                .map(|p| (ankle_core::maccepa::Maccepa::cyberlegs_alpha(), p)),
+        };
+        let k = knee.map_or_else(CoreKnee::default, |k| k.inner);
+        let g = &gait.inner;
+        crate::util::detach(py, || energy::energy_transfer(g, &k, &opts))?
+            .map(|inner| EnergyTransfer { inner })
+            .map_err(|e| match e {
+                EnergyError::NotScaled
+                | EnergyError::NoGrf { .. }
+                | EnergyError::NoToeOff { .. }
+                | EnergyError::Gait(_) => GaitDataError::new_err(e.to_string()),
+                _ => ParameterError::new_err(e.to_string()),
+            })
+    })
 }
 
 /// Scores detected event times against reference times (s): each reference event, in time
@@ -1268,38 +1228,35 @@ fn score_events<'py>(
     reference_s: &Bound<'py, PyAny>,
     tolerance_s: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    crate::errors::called(
-        "pyankle.score_events",
-        (|| -> PyResult<_> {
-            let (det, _) = floats_1d(detected_s, "detected_s")?;
-            let (refs, _) = floats_1d(reference_s, "reference_s")?;
-            if !(tolerance_s.is_finite() && tolerance_s > 0.0) {
-                return Err(ParameterError::new_err(format!(
-                    "tolerance_s = {tolerance_s} s is out of range: must be finite and > 0"
-                )));
-            }
-            if let Some(i) = refs.iter().position(|r| !r.is_finite()) {
-                return Err(ParameterError::new_err(format!(
-                    "reference_s[{i}] = {} is not finite",
-                    refs[i]
-                )));
-            }
-            let s = replay::score_events(&det, &refs, tolerance_s);
-            let d = PyDict::new(py);
-            d.set_item("hits", s.hits)?;
-            d.set_item("misses", s.misses)?;
-            d.set_item("spurious", s.spurious)?;
-            d.set_item("hit_fraction", s.hit_fraction())?;
-            d.set_item("spurious_fraction", s.spurious_fraction())?;
-            d.set_item("median_s", s.error_percentile_s(50.0))?;
-            d.set_item("p10_s", s.error_percentile_s(10.0))?;
-            d.set_item("p90_s", s.error_percentile_s(90.0))?;
-            d.set_item("median_abs_s", s.abs_error_percentile_s(50.0))?;
-            d.set_item("p90_abs_s", s.abs_error_percentile_s(90.0))?;
-            d.set_item("errors_s", readonly_vec(py, s.errors_s))?;
-            Ok(d)
-        })(),
-    )
+    crate::errors::called("pyankle.score_events", || -> PyResult<_> {
+        let (det, _) = floats_1d(detected_s, "detected_s")?;
+        let (refs, _) = floats_1d(reference_s, "reference_s")?;
+        if !(tolerance_s.is_finite() && tolerance_s > 0.0) {
+            return Err(ParameterError::new_err(format!(
+                "tolerance_s = {tolerance_s} s is out of range: must be finite and > 0"
+            )));
+        }
+        if let Some(i) = refs.iter().position(|r| !r.is_finite()) {
+            return Err(ParameterError::new_err(format!(
+                "reference_s[{i}] = {} is not finite",
+                refs[i]
+            )));
+        }
+        let s = replay::score_events(&det, &refs, tolerance_s);
+        let d = PyDict::new(py);
+        d.set_item("hits", s.hits)?;
+        d.set_item("misses", s.misses)?;
+        d.set_item("spurious", s.spurious)?;
+        d.set_item("hit_fraction", s.hit_fraction())?;
+        d.set_item("spurious_fraction", s.spurious_fraction())?;
+        d.set_item("median_s", s.error_percentile_s(50.0))?;
+        d.set_item("p10_s", s.error_percentile_s(10.0))?;
+        d.set_item("p90_s", s.error_percentile_s(90.0))?;
+        d.set_item("median_abs_s", s.abs_error_percentile_s(50.0))?;
+        d.set_item("p90_abs_s", s.abs_error_percentile_s(90.0))?;
+        d.set_item("errors_s", readonly_vec(py, s.errors_s))?;
+        Ok(d)
+    })
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -81,14 +81,11 @@ impl Maccepa {
         text_signature = "(lever_m=pyankle.MACCEPA_DEFAULT_LEVER_M, linkage_m=pyankle.MACCEPA_DEFAULT_LINKAGE_M, spring_n_per_m=pyankle.MACCEPA_DEFAULT_SPRING_N_PER_M)"
     )]
     fn new(lever_m: f64, linkage_m: f64, spring_n_per_m: f64) -> PyResult<Self> {
-        crate::errors::called(
-            "Maccepa",
-            (|| -> PyResult<_> {
-                Core::new(MaccepaParams { lever_m, linkage_m, spring_n_per_m })
-                    .map(|inner| Self { inner })
-                    .map_err(param_err)
-            })(),
-        )
+        crate::errors::called("Maccepa", || -> PyResult<_> {
+            Core::new(MaccepaParams { lever_m, linkage_m, spring_n_per_m })
+                .map(|inner| Self { inner })
+                .map_err(param_err)
+        })
     }
 
     /// Lever (moment-arm) length B, m.
@@ -122,10 +119,9 @@ impl Maccepa {
         alpha_rad: &Bound<'py, PyAny>,
         pretension_m: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        crate::errors::called(
-            "Maccepa.torque",
-            (|| -> PyResult<_> { self.map2(py, alpha_rad, pretension_m, Core::torque) })(),
-        )
+        crate::errors::called("Maccepa.torque", || -> PyResult<_> {
+            self.map2(py, alpha_rad, pretension_m, Core::torque)
+        })
     }
 
     /// Stiffness K = dT/dα, N·m/rad (closed form). NaN α propagates, as in `torque`.
@@ -135,10 +131,9 @@ impl Maccepa {
         alpha_rad: &Bound<'py, PyAny>,
         pretension_m: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        crate::errors::called(
-            "Maccepa.stiffness",
-            (|| -> PyResult<_> { self.map2(py, alpha_rad, pretension_m, Core::stiffness) })(),
-        )
+        crate::errors::called("Maccepa.stiffness", || -> PyResult<_> {
+            self.map2(py, alpha_rad, pretension_m, Core::stiffness)
+        })
     }
 
     /// Spring energy U = k (P + A + B − C)² / 2, J (T = dU/dα). NaN α propagates, as in `torque`.
@@ -148,10 +143,9 @@ impl Maccepa {
         alpha_rad: &Bound<'py, PyAny>,
         pretension_m: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        crate::errors::called(
-            "Maccepa.energy",
-            (|| -> PyResult<_> { self.map2(py, alpha_rad, pretension_m, Core::energy) })(),
-        )
+        crate::errors::called("Maccepa.energy", || -> PyResult<_> {
+            self.map2(py, alpha_rad, pretension_m, Core::energy)
+        })
     }
 
     /// Spring force F_k = k (P + A + B − C), N (Eq. 15). NaN α propagates, as in `torque`.
@@ -161,10 +155,9 @@ impl Maccepa {
         alpha_rad: &Bound<'py, PyAny>,
         pretension_m: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        crate::errors::called(
-            "Maccepa.spring_force_n",
-            (|| -> PyResult<_> { self.map2(py, alpha_rad, pretension_m, Core::spring_force_n) })(),
-        )
+        crate::errors::called("Maccepa.spring_force_n", || -> PyResult<_> {
+            self.map2(py, alpha_rad, pretension_m, Core::spring_force_n)
+        })
     }
 
     /// Joint-to-slider distance C(α), m (Eq. 2).
@@ -173,15 +166,12 @@ impl Maccepa {
         py: Python<'py>,
         alpha_rad: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        crate::errors::called(
-            "Maccepa.shaft_length_m",
-            (|| -> PyResult<_> {
-                let b = util::broadcast(&[(alpha_rad, "alpha_rad")])?;
-                let m = self.inner;
-                let out = b.cols[0].iter().map(|&a| m.shaft_length_m(a)).collect();
-                shaped(py, out, &b.shape)
-            })(),
-        )
+        crate::errors::called("Maccepa.shaft_length_m", || -> PyResult<_> {
+            let b = util::broadcast(&[(alpha_rad, "alpha_rad")])?;
+            let m = self.inner;
+            let out = b.cols[0].iter().map(|&a| m.shaft_length_m(a)).collect();
+            shaped(py, out, &b.shape)
+        })
     }
 
     /// (α*, T_max): the lever angle (rad) where the torque peaks and the peak torque (N·m).
@@ -191,24 +181,21 @@ impl Maccepa {
         py: Python<'py>,
         pretension_m: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        crate::errors::called(
-            "Maccepa.peak",
-            (|| -> PyResult<_> {
-                let b = util::broadcast(&[(pretension_m, "pretension_m")])?;
-                self.checked_p(&b.cols[0])?;
-                let m = self.inner;
-                let ps = &b.cols[0];
-                let (a, t): (Vec<f64>, Vec<f64>) = crate::util::detach(py, || {
-                    ps.iter()
-                        .map(|&p| {
-                            let pk = m.peak(p).expect("checked above");
-                            (pk.alpha_rad, pk.torque_nm)
-                        })
-                        .unzip()
-                })?;
-                Ok((shaped(py, a, &b.shape)?, shaped(py, t, &b.shape)?))
-            })(),
-        )
+        crate::errors::called("Maccepa.peak", || -> PyResult<_> {
+            let b = util::broadcast(&[(pretension_m, "pretension_m")])?;
+            self.checked_p(&b.cols[0])?;
+            let m = self.inner;
+            let ps = &b.cols[0];
+            let (a, t): (Vec<f64>, Vec<f64>) = crate::util::detach(py, || {
+                ps.iter()
+                    .map(|&p| {
+                        let pk = m.peak(p).expect("checked above");
+                        (pk.alpha_rad, pk.torque_nm)
+                    })
+                    .unzip()
+            })?;
+            Ok((shaped(py, a, &b.shape)?, shaped(py, t, &b.shape)?))
+        })
     }
 
     /// Lever angle α (rad) on the rising branch [−α*, α*] with T(α, P) = τ (N·m), to 1e-12 rad.
@@ -224,43 +211,39 @@ impl Maccepa {
         pretension_m: &Bound<'py, PyAny>,
         out_of_reach: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
-        crate::errors::called(
-            "Maccepa.inverse",
-            (|| -> PyResult<_> {
-                let policy = OutOfReach::from_name(out_of_reach).map_err(param_err)?;
-                let b =
-                    util::broadcast(&[(torque_nm, "torque_nm"), (pretension_m, "pretension_m")])?;
-                self.checked_p(&b.cols[1])?;
-                let m = self.inner;
-                let (t, p) = (&b.cols[0], &b.cols[1]);
-                let res: Result<Vec<f64>, InverseError> = util::no_panic(|| {
-                    Ok(py.detach(|| {
-                        let mut cache: Option<core::MaccepaAt> = None;
-                        t.iter()
-                            .zip(p)
-                            .map(|(&tau, &p)| {
-                                let at = match cache {
-                                    Some(at) if at.pretension_m() == p => at,
-                                    _ => {
-                                        let at = m.at(p)?;
-                                        cache = Some(at);
-                                        at
-                                    }
-                                };
-                                at.inverse_with(tau, policy)
-                            })
-                            .collect()
-                    }))
-                })?;
-                match res {
-                    Ok(v) => shaped(py, v, &b.shape),
-                    Err(e @ InverseError::OutOfReach { .. }) => {
-                        Err(OutOfReachError::new_err(e.to_string()))
-                    }
-                    Err(e) => Err(param_err(e)),
+        crate::errors::called("Maccepa.inverse", || -> PyResult<_> {
+            let policy = OutOfReach::from_name(out_of_reach).map_err(param_err)?;
+            let b = util::broadcast(&[(torque_nm, "torque_nm"), (pretension_m, "pretension_m")])?;
+            self.checked_p(&b.cols[1])?;
+            let m = self.inner;
+            let (t, p) = (&b.cols[0], &b.cols[1]);
+            let res: Result<Vec<f64>, InverseError> = util::no_panic(|| {
+                Ok(py.detach(|| {
+                    let mut cache: Option<core::MaccepaAt> = None;
+                    t.iter()
+                        .zip(p)
+                        .map(|(&tau, &p)| {
+                            let at = match cache {
+                                Some(at) if at.pretension_m() == p => at,
+                                _ => {
+                                    let at = m.at(p)?;
+                                    cache = Some(at);
+                                    at
+                                }
+                            };
+                            at.inverse_with(tau, policy)
+                        })
+                        .collect()
+                }))
+            })?;
+            match res {
+                Ok(v) => shaped(py, v, &b.shape),
+                Err(e @ InverseError::OutOfReach { .. }) => {
+                    Err(OutOfReachError::new_err(e.to_string()))
                 }
-            })(),
-        )
+                Err(e) => Err(param_err(e)),
+            }
+        })
     }
 
     /// The pretension P (m) that gives torque τ (N·m) at lever angle α (rad), for the
@@ -272,25 +255,20 @@ impl Maccepa {
         torque_nm: &Bound<'py, PyAny>,
         alpha_rad: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        crate::errors::called(
-            "Maccepa.pretension_for",
-            (|| -> PyResult<_> {
-                let b = util::broadcast(&[(torque_nm, "torque_nm"), (alpha_rad, "alpha_rad")])?;
-                checked_alpha(&b.cols[1])?;
-                let m = self.inner;
-                let (t, a) = (&b.cols[0], &b.cols[1]);
-                let res: Result<Vec<f64>, PretensionSolveError> = util::no_panic(|| {
-                    Ok(py.detach(|| {
-                        t.iter().zip(a).map(|(&t, &a)| m.pretension_for(t, a)).collect()
-                    }))
-                })?;
-                match res {
-                    Ok(v) => shaped(py, v, &b.shape),
-                    Err(e @ PretensionSolveError::NotFinite { .. }) => Err(param_err(e)),
-                    Err(e) => Err(OutOfReachError::new_err(e.to_string())),
-                }
-            })(),
-        )
+        crate::errors::called("Maccepa.pretension_for", || -> PyResult<_> {
+            let b = util::broadcast(&[(torque_nm, "torque_nm"), (alpha_rad, "alpha_rad")])?;
+            checked_alpha(&b.cols[1])?;
+            let m = self.inner;
+            let (t, a) = (&b.cols[0], &b.cols[1]);
+            let res: Result<Vec<f64>, PretensionSolveError> = util::no_panic(|| {
+                Ok(py.detach(|| t.iter().zip(a).map(|(&t, &a)| m.pretension_for(t, a)).collect()))
+            })?;
+            match res {
+                Ok(v) => shaped(py, v, &b.shape),
+                Err(e @ PretensionSolveError::NotFinite { .. }) => Err(param_err(e)),
+                Err(e) => Err(OutOfReachError::new_err(e.to_string())),
+            }
+        })
     }
 
     /// The actuator tracking a scaled gait's ankle torque at one pretension (m); see
@@ -303,16 +281,13 @@ impl Maccepa {
         pretension_m: f64,
         samples: Option<usize>,
     ) -> PyResult<MaccepaStride> {
-        crate::errors::called(
-            "Maccepa.stride",
-            (|| -> PyResult<_> {
-                let g = &gait.inner;
-                let m = self.inner;
-                crate::util::detach(py, || m.stride_with(g, pretension_m, samples))?
-                    .map(|inner| MaccepaStride { inner })
-                    .map_err(stride_err)
-            })(),
-        )
+        crate::errors::called("Maccepa.stride", || -> PyResult<_> {
+            let g = &gait.inner;
+            let m = self.inner;
+            crate::util::detach(py, || m.stride_with(g, pretension_m, samples))?
+                .map(|inner| MaccepaStride { inner })
+                .map_err(stride_err)
+        })
     }
 
     fn __repr__(&self) -> String {
@@ -604,10 +579,9 @@ fn maccepa_stride(
     pretension_m: f64,
     samples: Option<usize>,
 ) -> PyResult<MaccepaStride> {
-    crate::errors::called(
-        "pyankle.maccepa_stride",
-        (|| -> PyResult<_> { maccepa.stride(py, gait, pretension_m, samples) })(),
-    )
+    crate::errors::called("pyankle.maccepa_stride", || -> PyResult<_> {
+        maccepa.stride(py, gait, pretension_m, samples)
+    })
 }
 
 /// Eq. 4 / Fig. 3: the peak actuator power over the (k, P) grid for the linkage (lever_m,
@@ -627,22 +601,19 @@ fn maccepa_design_search(
     p_grid_m: Option<Vec<f64>>,
     samples: Option<usize>,
 ) -> PyResult<DesignSearch> {
-    crate::errors::called(
-        "pyankle.maccepa_design_search",
-        (|| -> PyResult<_> {
-            let ks = k_grid_n_per_m.unwrap_or_else(core::default_spring_grid_n_per_m);
-            let ps = p_grid_m.unwrap_or_else(core::default_pretension_grid_m);
-            let g = &gait.inner;
-            crate::util::detach(py, || {
-                core::design_search_with(g, lever_m, linkage_m, &ks, &ps, samples)
-            })?
-            .map(|inner| DesignSearch { inner })
-            .map_err(|e| match e {
-                SearchError::Stride(s) => stride_err(s),
-                e => param_err(e),
-            })
-        })(),
-    )
+    crate::errors::called("pyankle.maccepa_design_search", || -> PyResult<_> {
+        let ks = k_grid_n_per_m.unwrap_or_else(core::default_spring_grid_n_per_m);
+        let ps = p_grid_m.unwrap_or_else(core::default_pretension_grid_m);
+        let g = &gait.inner;
+        crate::util::detach(py, || {
+            core::design_search_with(g, lever_m, linkage_m, &ks, &ps, samples)
+        })?
+        .map(|inner| DesignSearch { inner })
+        .map_err(|e| match e {
+            SearchError::Stride(s) => stride_err(s),
+            e => param_err(e),
+        })
+    })
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

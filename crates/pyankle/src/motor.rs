@@ -37,25 +37,22 @@ impl Drive {
         gear_ratio: f64,
         gear_efficiency: f64,
     ) -> PyResult<Self> {
-        crate::errors::called(
-            "Drive",
-            (|| -> PyResult<_> {
-                Core::new(
-                    DcMotor {
-                        torque_constant_nm_per_a,
-                        resistance_ohm,
-                        rotor_inertia_kg_m2,
-                        nominal_current_a,
-                        peak_current_a,
-                        max_speed_rad_s,
-                        supply_voltage_v,
-                    },
-                    Gearbox { ratio: gear_ratio, efficiency: gear_efficiency },
-                )
-                .map(|inner| Self { inner })
-                .map_err(err)
-            })(),
-        )
+        crate::errors::called("Drive", || -> PyResult<_> {
+            Core::new(
+                DcMotor {
+                    torque_constant_nm_per_a,
+                    resistance_ohm,
+                    rotor_inertia_kg_m2,
+                    nominal_current_a,
+                    peak_current_a,
+                    max_speed_rad_s,
+                    supply_voltage_v,
+                },
+                Gearbox { ratio: gear_ratio, efficiency: gear_efficiency },
+            )
+            .map(|inner| Self { inner })
+            .map_err(err)
+        })
     }
 
     /// Maxon RE 30 60 W 24 V (268214) + GP 32 C 86:1 + 10:1 hypoid: the drive built (§3.1).
@@ -119,40 +116,36 @@ impl Drive {
         torque_nm: &Bound<'py, PyAny>,
         accel_rad_s2: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        crate::errors::called(
-            "Drive.sample",
-            (|| -> PyResult<_> {
-                let zero = pyo3::types::PyFloat::new(py, 0.0).into_any();
-                let acc = accel_rad_s2.unwrap_or(&zero);
-                let b = broadcast(&[
-                    (speed_rad_s, "speed_rad_s"),
-                    (torque_nm, "torque_nm"),
-                    (acc, "accel_rad_s2"),
-                ])?;
-                let d = self.inner;
-                let s: Vec<_> = (0..b.cols[0].len())
-                    .map(|i| d.sample(b.cols[0][i], b.cols[1][i], b.cols[2][i]))
-                    .collect();
-                let out = PyDict::new(py);
-                let col = |f: fn(&ankle_core::motor::MotorSample) -> f64| {
-                    s.iter().map(f).collect::<Vec<_>>()
-                };
-                out.set_item("speed_rad_s", shaped(py, col(|s| s.speed_rad_s), &b.shape)?)?;
-                out.set_item("torque_nm", shaped(py, col(|s| s.torque_nm), &b.shape)?)?;
-                out.set_item("current_a", shaped(py, col(|s| s.current_a), &b.shape)?)?;
-                out.set_item("voltage_v", shaped(py, col(|s| s.voltage_v), &b.shape)?)?;
-                out.set_item(
-                    "electrical_power_w",
-                    shaped(py, col(|s| s.electrical_power_w), &b.shape)?,
-                )?;
-                out.set_item("copper_loss_w", shaped(py, col(|s| s.copper_loss_w), &b.shape)?)?;
-                out.set_item(
-                    "mechanical_power_w",
-                    shaped(py, col(|s| s.mechanical_power_w), &b.shape)?,
-                )?;
-                Ok(out)
-            })(),
-        )
+        crate::errors::called("Drive.sample", || -> PyResult<_> {
+            let zero = pyo3::types::PyFloat::new(py, 0.0).into_any();
+            let acc = accel_rad_s2.unwrap_or(&zero);
+            let b = broadcast(&[
+                (speed_rad_s, "speed_rad_s"),
+                (torque_nm, "torque_nm"),
+                (acc, "accel_rad_s2"),
+            ])?;
+            let d = self.inner;
+            let s: Vec<_> = (0..b.cols[0].len())
+                .map(|i| d.sample(b.cols[0][i], b.cols[1][i], b.cols[2][i]))
+                .collect();
+            let out = PyDict::new(py);
+            let col =
+                |f: fn(&ankle_core::motor::MotorSample) -> f64| s.iter().map(f).collect::<Vec<_>>();
+            out.set_item("speed_rad_s", shaped(py, col(|s| s.speed_rad_s), &b.shape)?)?;
+            out.set_item("torque_nm", shaped(py, col(|s| s.torque_nm), &b.shape)?)?;
+            out.set_item("current_a", shaped(py, col(|s| s.current_a), &b.shape)?)?;
+            out.set_item("voltage_v", shaped(py, col(|s| s.voltage_v), &b.shape)?)?;
+            out.set_item(
+                "electrical_power_w",
+                shaped(py, col(|s| s.electrical_power_w), &b.shape)?,
+            )?;
+            out.set_item("copper_loss_w", shaped(py, col(|s| s.copper_loss_w), &b.shape)?)?;
+            out.set_item(
+                "mechanical_power_w",
+                shaped(py, col(|s| s.mechanical_power_w), &b.shape)?,
+            )?;
+            Ok(out)
+        })
     }
 
     /// Demands and feasibility over a periodic trajectory: output speed (rad/s), torque (N·m),
@@ -164,15 +157,12 @@ impl Drive {
         accel_rad_s2: Vec<f64>,
         weights_s: Vec<f64>,
     ) -> PyResult<MotorTrajectory> {
-        crate::errors::called(
-            "Drive.trajectory",
-            (|| -> PyResult<_> {
-                self.inner
-                    .trajectory(&speed_rad_s, &torque_nm, &accel_rad_s2, &weights_s)
-                    .map(|inner| MotorTrajectory { inner })
-                    .map_err(err)
-            })(),
-        )
+        crate::errors::called("Drive.trajectory", || -> PyResult<_> {
+            self.inner
+                .trajectory(&speed_rad_s, &torque_nm, &accel_rad_s2, &weights_s)
+                .map(|inner| MotorTrajectory { inner })
+                .map_err(err)
+        })
     }
 
     /// The motor driving the MACCEPA lever along a stride (output φ̇, T; φ̈ from a spline).
@@ -329,51 +319,48 @@ pub fn fig6_table<'py>(
     kp_per_s: f64,
     strides: u32,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    crate::errors::called(
-        "pyankle.fig6_table",
-        (|| -> PyResult<_> {
-            use ankle_core::motor::fig6;
-            let m = maccepa.map_or_else(ankle_core::maccepa::Maccepa::cyberlegs_alpha, |m| m.inner);
-            let st = fig6::Fig6Settings {
-                pretension_m: pretension_mm * 1e-3,
-                dt_s,
-                kp_per_s,
-                strides,
-                ..Default::default()
-            };
-            let rows = fig6::fig6_table(&gait.inner, &m, &st).map_err(err)?;
-            rows.iter()
-                .map(|r| {
-                    let t = &r.trajectory;
-                    let d = PyDict::new(py);
-                    d.set_item("choice", r.choice.name())?;
-                    d.set_item("actuation", r.actuation.name())?;
-                    d.set_item("peak_current_a", t.peak_current.demand)?;
-                    d.set_item("peak_current_limit_a", t.peak_current.limit)?;
-                    d.set_item("rms_current_a", t.rms_current.demand)?;
-                    d.set_item("nominal_current_a", t.rms_current.limit)?;
-                    d.set_item("peak_speed_rad_s", t.peak_speed.demand)?;
-                    d.set_item("max_speed_rad_s", t.peak_speed.limit)?;
-                    d.set_item("needed_speed_rad_s", r.needed_speed.demand)?;
-                    d.set_item("velocity_command_limit_rad_s", r.needed_speed.limit)?;
-                    d.set_item("peak_voltage_v", t.peak_voltage.demand)?;
-                    d.set_item("supply_voltage_v", t.peak_voltage.limit)?;
-                    d.set_item("peak_torque_nm", r.peak_torque.demand)?;
-                    d.set_item("peak_torque_limit_nm", r.peak_torque.limit)?;
-                    d.set_item("rms_torque_nm", r.rms_torque.demand)?;
-                    d.set_item("continuous_torque_nm", r.rms_torque.limit)?;
-                    d.set_item("gearhead_torque_nm", r.gearhead_torque.demand)?;
-                    d.set_item("gearhead_torque_limit_nm", r.gearhead_torque.limit)?;
-                    d.set_item("torque_error_rms_nm", r.torque_error_rms_nm)?;
-                    d.set_item("tracking_peak_rad", r.tracking_peak_rad)?;
-                    d.set_item("electrical_energy_j", t.electrical_energy_j)?;
-                    d.set_item("feasible", r.feasible())?;
-                    d.set_item("reasons", r.reasons())?;
-                    Ok(d)
-                })
-                .collect()
-        })(),
-    )
+    crate::errors::called("pyankle.fig6_table", || -> PyResult<_> {
+        use ankle_core::motor::fig6;
+        let m = maccepa.map_or_else(ankle_core::maccepa::Maccepa::cyberlegs_alpha, |m| m.inner);
+        let st = fig6::Fig6Settings {
+            pretension_m: pretension_mm * 1e-3,
+            dt_s,
+            kp_per_s,
+            strides,
+            ..Default::default()
+        };
+        let rows = fig6::fig6_table(&gait.inner, &m, &st).map_err(err)?;
+        rows.iter()
+            .map(|r| {
+                let t = &r.trajectory;
+                let d = PyDict::new(py);
+                d.set_item("choice", r.choice.name())?;
+                d.set_item("actuation", r.actuation.name())?;
+                d.set_item("peak_current_a", t.peak_current.demand)?;
+                d.set_item("peak_current_limit_a", t.peak_current.limit)?;
+                d.set_item("rms_current_a", t.rms_current.demand)?;
+                d.set_item("nominal_current_a", t.rms_current.limit)?;
+                d.set_item("peak_speed_rad_s", t.peak_speed.demand)?;
+                d.set_item("max_speed_rad_s", t.peak_speed.limit)?;
+                d.set_item("needed_speed_rad_s", r.needed_speed.demand)?;
+                d.set_item("velocity_command_limit_rad_s", r.needed_speed.limit)?;
+                d.set_item("peak_voltage_v", t.peak_voltage.demand)?;
+                d.set_item("supply_voltage_v", t.peak_voltage.limit)?;
+                d.set_item("peak_torque_nm", r.peak_torque.demand)?;
+                d.set_item("peak_torque_limit_nm", r.peak_torque.limit)?;
+                d.set_item("rms_torque_nm", r.rms_torque.demand)?;
+                d.set_item("continuous_torque_nm", r.rms_torque.limit)?;
+                d.set_item("gearhead_torque_nm", r.gearhead_torque.demand)?;
+                d.set_item("gearhead_torque_limit_nm", r.gearhead_torque.limit)?;
+                d.set_item("torque_error_rms_nm", r.torque_error_rms_nm)?;
+                d.set_item("tracking_peak_rad", r.tracking_peak_rad)?;
+                d.set_item("electrical_energy_j", t.electrical_energy_j)?;
+                d.set_item("feasible", r.feasible())?;
+                d.set_item("reasons", r.reasons())?;
+                Ok(d)
+            })
+            .collect()
+    })
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

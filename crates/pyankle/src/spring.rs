@@ -339,21 +339,18 @@ fn spring_metrics(
     dt: f64,
     coefficients: &Bound<'_, PyAny>,
 ) -> PyResult<SpringMetrics> {
-    crate::errors::called(
-        "pyankle.spring_metrics",
-        (|| -> PyResult<_> {
-            let (a, b, c, k) = (
-                f64_array(theta, "theta")?,
-                f64_array(theta_dot, "theta_dot")?,
-                f64_array(torque, "torque")?,
-                f64_array(coefficients, "coefficients")?,
-            );
-            let (a, b, c, k) = (&a[..], &b[..], &c[..], &k[..]);
-            crate::util::detach(py, || core::spring_metrics(a, b, c, dt, k))?
-                .map(|inner| SpringMetrics { inner })
-                .map_err(metrics_err)
-        })(),
-    )
+    crate::errors::called("pyankle.spring_metrics", || -> PyResult<_> {
+        let (a, b, c, k) = (
+            f64_array(theta, "theta")?,
+            f64_array(theta_dot, "theta_dot")?,
+            f64_array(torque, "torque")?,
+            f64_array(coefficients, "coefficients")?,
+        );
+        let (a, b, c, k) = (&a[..], &b[..], &c[..], &k[..]);
+        crate::util::detach(py, || core::spring_metrics(a, b, c, dt, k))?
+            .map(|inner| SpringMetrics { inner })
+            .map_err(metrics_err)
+    })
 }
 
 /// Solves Eq 8, min w1 E⁺ + w2 P⁺ + w3 T_peak over springs of degree `degree`, as a Clarabel LP.
@@ -373,21 +370,18 @@ fn optimize_parallel_spring(
     degree: usize,
     weights: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<SpringOptimum> {
-    crate::errors::called(
-        "pyankle.optimize_parallel_spring",
-        (|| -> PyResult<_> {
-            let (a, b, c) = (
-                f64_array(theta, "theta")?,
-                f64_array(theta_dot, "theta_dot")?,
-                f64_array(torque, "torque")?,
-            );
-            let (a, b, c) = (&a[..], &b[..], &c[..]);
-            let w = weights_arg(weights)?;
-            crate::util::detach(py, || core::optimize_parallel_spring(a, b, c, dt, degree, w))?
-                .map(|inner| SpringOptimum { inner })
-                .map_err(opt_err)
-        })(),
-    )
+    crate::errors::called("pyankle.optimize_parallel_spring", || -> PyResult<_> {
+        let (a, b, c) = (
+            f64_array(theta, "theta")?,
+            f64_array(theta_dot, "theta_dot")?,
+            f64_array(torque, "torque")?,
+        );
+        let (a, b, c) = (&a[..], &b[..], &c[..]);
+        let w = weights_arg(weights)?;
+        crate::util::detach(py, || core::optimize_parallel_spring(a, b, c, dt, degree, w))?
+            .map(|inner| SpringOptimum { inner })
+            .map_err(opt_err)
+    })
 }
 
 /// Optimum for each degree (Figs 5–6): returns (optima, normalized) with `normalized` a
@@ -406,27 +400,24 @@ fn degree_sweep<'py>(
     degrees: Vec<usize>,
     weights: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<(Vec<SpringOptimum>, Bound<'py, PyArray2<f64>>)> {
-    crate::errors::called(
-        "pyankle.degree_sweep",
-        (|| -> PyResult<_> {
-            let (a, b, c) = (
-                f64_array(theta, "theta")?,
-                f64_array(theta_dot, "theta_dot")?,
-                f64_array(torque, "torque")?,
-            );
-            let (a, b, c) = (&a[..], &b[..], &c[..]);
-            let w = weights_arg(weights)?;
-            let pts = crate::util::detach(py, || {
-                let s = Stride::new(a, b, c, dt)?;
-                core::degree_sweep(&s, &degrees, w)
-            })?
-            .map_err(opt_err)?;
-            let flat: Vec<f64> = pts.iter().flat_map(|p| p.normalized).collect();
-            let arr = PyArray1::from_vec(py, flat).reshape([pts.len(), 3])?;
-            arr.readwrite().make_nonwriteable();
-            Ok((pts.into_iter().map(|p| SpringOptimum { inner: p.optimum }).collect(), arr))
-        })(),
-    )
+    crate::errors::called("pyankle.degree_sweep", || -> PyResult<_> {
+        let (a, b, c) = (
+            f64_array(theta, "theta")?,
+            f64_array(theta_dot, "theta_dot")?,
+            f64_array(torque, "torque")?,
+        );
+        let (a, b, c) = (&a[..], &b[..], &c[..]);
+        let w = weights_arg(weights)?;
+        let pts = crate::util::detach(py, || {
+            let s = Stride::new(a, b, c, dt)?;
+            core::degree_sweep(&s, &degrees, w)
+        })?
+        .map_err(opt_err)?;
+        let flat: Vec<f64> = pts.iter().flat_map(|p| p.normalized).collect();
+        let arr = PyArray1::from_vec(py, flat).reshape([pts.len(), 3])?;
+        arr.readwrite().make_nonwriteable();
+        Ok((pts.into_iter().map(|p| SpringOptimum { inner: p.optimum }).collect(), arr))
+    })
 }
 
 /// The five rows of Table 2 (no spring; PEA1 and PEA3 with w = [0 0 1] and [1 1 1]) for a stride,
@@ -443,38 +434,32 @@ fn table2_rows<'py>(
     dt: f64,
     mass_kg: f64,
 ) -> PyResult<Vec<Bound<'py, pyo3::types::PyDict>>> {
-    crate::errors::called(
-        "pyankle.table2_rows",
-        (|| -> PyResult<_> {
-            let (a, b, c) = (
-                f64_array(theta, "theta")?,
-                f64_array(theta_dot, "theta_dot")?,
-                f64_array(torque, "torque")?,
-            );
-            let (a, b, c) = (&a[..], &b[..], &c[..]);
-            let rows = crate::util::detach(py, || {
-                let s = Stride::new(a, b, c, dt)?;
-                core::table2_rows(&s, mass_kg)
-            })?
-            .map_err(opt_err)?;
-            rows.iter()
-                .map(|r| {
-                    let d = pyo3::types::PyDict::new(py);
-                    d.set_item("label", r.label)?;
-                    d.set_item("degree", r.degree)?;
-                    d.set_item("weights", r.weights.map(|w| (w[0], w[1], w[2])))?;
-                    d.set_item(
-                        "coefficients_per_kg",
-                        readonly_vec(py, r.coefficients_per_kg.clone()),
-                    )?;
-                    d.set_item("positive_energy_j_per_kg", r.positive_energy_j_per_kg)?;
-                    d.set_item("peak_positive_power_w_per_kg", r.peak_positive_power_w_per_kg)?;
-                    d.set_item("peak_torque_nm_per_kg", r.peak_torque_nm_per_kg)?;
-                    Ok(d)
-                })
-                .collect()
-        })(),
-    )
+    crate::errors::called("pyankle.table2_rows", || -> PyResult<_> {
+        let (a, b, c) = (
+            f64_array(theta, "theta")?,
+            f64_array(theta_dot, "theta_dot")?,
+            f64_array(torque, "torque")?,
+        );
+        let (a, b, c) = (&a[..], &b[..], &c[..]);
+        let rows = crate::util::detach(py, || {
+            let s = Stride::new(a, b, c, dt)?;
+            core::table2_rows(&s, mass_kg)
+        })?
+        .map_err(opt_err)?;
+        rows.iter()
+            .map(|r| {
+                let d = pyo3::types::PyDict::new(py);
+                d.set_item("label", r.label)?;
+                d.set_item("degree", r.degree)?;
+                d.set_item("weights", r.weights.map(|w| (w[0], w[1], w[2])))?;
+                d.set_item("coefficients_per_kg", readonly_vec(py, r.coefficients_per_kg.clone()))?;
+                d.set_item("positive_energy_j_per_kg", r.positive_energy_j_per_kg)?;
+                d.set_item("peak_positive_power_w_per_kg", r.peak_positive_power_w_per_kg)?;
+                d.set_item("peak_torque_nm_per_kg", r.peak_torque_nm_per_kg)?;
+                Ok(d)
+            })
+            .collect()
+    })
 }
 
 /// Parallel-spring torque T_p(θ) = −Σ k_i θ^i, N·m (Eq 4), for a float or an array of θ (rad).
@@ -484,15 +469,11 @@ fn parallel_spring_torque(
     theta: &Bound<'_, PyAny>,
     coefficients: &Bound<'_, PyAny>,
 ) -> PyResult<Py<PyAny>> {
-    crate::errors::called(
-        "pyankle.parallel_spring_torque",
-        (|| -> PyResult<_> {
-            let k = f64_array(coefficients, "coefficients")?;
-            let s =
-                ParallelSpring::new(&k[..]).map_err(|e| ParameterError::new_err(e.to_string()))?;
-            map_theta(py, theta, |t| Ok(s.torque_nm(t)))
-        })(),
-    )
+    crate::errors::called("pyankle.parallel_spring_torque", || -> PyResult<_> {
+        let k = f64_array(coefficients, "coefficients")?;
+        let s = ParallelSpring::new(&k[..]).map_err(|e| ParameterError::new_err(e.to_string()))?;
+        map_theta(py, theta, |t| Ok(s.torque_nm(t)))
+    })
 }
 
 // ---------------------------------------------------------------- cam
@@ -521,22 +502,19 @@ impl Cam {
         roller_radius_m: f64,
         eccentricity_m: f64,
     ) -> PyResult<Self> {
-        crate::errors::called(
-            "Cam",
-            (|| -> PyResult<_> {
-                let k = f64_array(coefficients, "coefficients")?;
-                cam::Cam::new(
-                    &k[..],
-                    follower_rate_n_per_m,
-                    c_m2,
-                    prime_radius_m,
-                    roller_radius_m,
-                    eccentricity_m,
-                )
-                .map(|inner| Self { inner })
-                .map_err(cam_err)
-            })(),
-        )
+        crate::errors::called("Cam", || -> PyResult<_> {
+            let k = f64_array(coefficients, "coefficients")?;
+            cam::Cam::new(
+                &k[..],
+                follower_rate_n_per_m,
+                c_m2,
+                prime_radius_m,
+                roller_radius_m,
+                eccentricity_m,
+            )
+            .map(|inner| Self { inner })
+            .map_err(cam_err)
+        })
     }
 
     /// Spring coefficients [k_0 … k_n], N·m/radⁱ.
@@ -582,17 +560,14 @@ impl Cam {
         py: Python<'_>,
         theta: &Bound<'_, PyAny>,
     ) -> PyResult<(Py<PyAny>, Py<PyAny>, Py<PyAny>)> {
-        crate::errors::called(
-            "Cam.displacement",
-            (|| -> PyResult<_> {
-                let c = &self.inner;
-                Ok((
-                    map_theta(py, theta, |t| c.follower(t).map(|f| f.s_m))?,
-                    map_theta(py, theta, |t| c.follower(t).map(|f| f.ds_m_per_rad))?,
-                    map_theta(py, theta, |t| c.follower(t).map(|f| f.d2s_m_per_rad2))?,
-                ))
-            })(),
-        )
+        crate::errors::called("Cam.displacement", || -> PyResult<_> {
+            let c = &self.inner;
+            Ok((
+                map_theta(py, theta, |t| c.follower(t).map(|f| f.s_m))?,
+                map_theta(py, theta, |t| c.follower(t).map(|f| f.ds_m_per_rad))?,
+                map_theta(py, theta, |t| c.follower(t).map(|f| f.d2s_m_per_rad2))?,
+            ))
+        })
     }
 
     /// Cam torque T_c = −k_c s s′, N·m (Eq 21); equals −Σ k_i θ^i for any c.
@@ -614,13 +589,10 @@ impl Cam {
         theta: &Bound<'_, PyAny>,
         exact: bool,
     ) -> PyResult<Py<PyAny>> {
-        crate::errors::called(
-            "Cam.curvature_radius",
-            (|| -> PyResult<_> {
-                let form = if exact { CurvatureForm::Exact } else { CurvatureForm::Eq26 };
-                map_theta(py, theta, |t| self.inner.curvature_radius_m(t, form))
-            })(),
-        )
+        crate::errors::called("Cam.curvature_radius", || -> PyResult<_> {
+            let form = if exact { CurvatureForm::Exact } else { CurvatureForm::Eq26 };
+            map_theta(py, theta, |t| self.inner.curvature_radius_m(t, form))
+        })
     }
 
     /// The checks of Eq 27 over [theta_min, theta_max] (rad) at n points: a dict with
@@ -640,34 +612,31 @@ impl Cam {
         max_pressure_angle_rad: f64,
         min_curvature_over_roller: f64,
     ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
-        crate::errors::called(
-            "Cam.check",
-            (|| -> PyResult<_> {
-                let c = crate::util::detach(py, || {
-                    self.inner.check(
-                        theta_min,
-                        theta_max,
-                        n,
-                        limits(max_pressure_angle_rad, min_curvature_over_roller),
-                    )
-                })?
-                .map_err(cam_err)?;
-                let d = pyo3::types::PyDict::new(py);
-                d.set_item("theta_min_rad", c.theta_min_rad)?;
-                d.set_item("theta_max_rad", c.theta_max_rad)?;
-                d.set_item("max_pressure_angle_rad", c.max_pressure_angle_rad)?;
-                d.set_item("max_pressure_angle_at_rad", c.max_pressure_angle_at_rad)?;
-                d.set_item("min_curvature_eq26_m", c.min_curvature_eq26_m)?;
-                d.set_item("min_curvature_eq26_at_rad", c.min_curvature_eq26_at_rad)?;
-                d.set_item("min_curvature_exact_m", c.min_curvature_exact_m)?;
-                d.set_item("min_curvature_exact_at_rad", c.min_curvature_exact_at_rad)?;
-                d.set_item("min_displacement_m", c.min_displacement_m)?;
-                d.set_item("pressure_ok", c.pressure_ok())?;
-                d.set_item("curvature_ok", c.curvature_ok(CurvatureForm::Eq26))?;
-                d.set_item("curvature_exact_ok", c.curvature_ok(CurvatureForm::Exact))?;
-                Ok(d)
-            })(),
-        )
+        crate::errors::called("Cam.check", || -> PyResult<_> {
+            let c = crate::util::detach(py, || {
+                self.inner.check(
+                    theta_min,
+                    theta_max,
+                    n,
+                    limits(max_pressure_angle_rad, min_curvature_over_roller),
+                )
+            })?
+            .map_err(cam_err)?;
+            let d = pyo3::types::PyDict::new(py);
+            d.set_item("theta_min_rad", c.theta_min_rad)?;
+            d.set_item("theta_max_rad", c.theta_max_rad)?;
+            d.set_item("max_pressure_angle_rad", c.max_pressure_angle_rad)?;
+            d.set_item("max_pressure_angle_at_rad", c.max_pressure_angle_at_rad)?;
+            d.set_item("min_curvature_eq26_m", c.min_curvature_eq26_m)?;
+            d.set_item("min_curvature_eq26_at_rad", c.min_curvature_eq26_at_rad)?;
+            d.set_item("min_curvature_exact_m", c.min_curvature_exact_m)?;
+            d.set_item("min_curvature_exact_at_rad", c.min_curvature_exact_at_rad)?;
+            d.set_item("min_displacement_m", c.min_displacement_m)?;
+            d.set_item("pressure_ok", c.pressure_ok())?;
+            d.set_item("curvature_ok", c.curvature_ok(CurvatureForm::Eq26))?;
+            d.set_item("curvature_exact_ok", c.curvature_ok(CurvatureForm::Exact))?;
+            Ok(d)
+        })
     }
 
     /// Pitch curve and cam surface over the functional range (default −22…+20°, Fig 13) at n
@@ -685,18 +654,15 @@ impl Cam {
         theta_max: f64,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)>
     {
-        crate::errors::called(
-            "Cam.profile",
-            (|| -> PyResult<_> {
-                let p = crate::util::detach(py, || self.inner.profile(theta_min, theta_max, n))?
-                    .map_err(cam_err)?;
-                Ok((
-                    readonly_vec(py, p.theta_rad),
-                    readonly_points(py, &p.pitch_m)?,
-                    readonly_points(py, &p.surface_m)?,
-                ))
-            })(),
-        )
+        crate::errors::called("Cam.profile", || -> PyResult<_> {
+            let p = crate::util::detach(py, || self.inner.profile(theta_min, theta_max, n))?
+                .map_err(cam_err)?;
+            Ok((
+                readonly_vec(py, p.theta_rad),
+                readonly_points(py, &p.pitch_m)?,
+                readonly_points(py, &p.surface_m)?,
+            ))
+        })
     }
 
     /// Writes the profile as an R12 ASCII DXF in millimetres (layers PITCH, CAM_SURFACE,
@@ -713,14 +679,11 @@ impl Cam {
         theta_min: f64,
         theta_max: f64,
     ) -> PyResult<()> {
-        crate::errors::called(
-            "Cam.write_dxf",
-            (|| -> PyResult<_> {
-                let p = crate::util::detach(py, || self.inner.profile(theta_min, theta_max, n))?
-                    .map_err(cam_err)?;
-                crate::util::detach(py, || p.write_dxf_file(&path))?.map_err(export_err)
-            })(),
-        )
+        crate::errors::called("Cam.write_dxf", || -> PyResult<_> {
+            let p = crate::util::detach(py, || self.inner.profile(theta_min, theta_max, n))?
+                .map_err(cam_err)?;
+            crate::util::detach(py, || p.write_dxf_file(&path))?.map_err(export_err)
+        })
     }
 
     /// Writes the profile as CSV: theta_rad, pitch_x_mm, pitch_y_mm, surface_x_mm, surface_y_mm.
@@ -736,14 +699,11 @@ impl Cam {
         theta_min: f64,
         theta_max: f64,
     ) -> PyResult<()> {
-        crate::errors::called(
-            "Cam.write_csv",
-            (|| -> PyResult<_> {
-                let p = crate::util::detach(py, || self.inner.profile(theta_min, theta_max, n))?
-                    .map_err(cam_err)?;
-                crate::util::detach(py, || p.write_csv_file(&path))?.map_err(export_err)
-            })(),
-        )
+        crate::errors::called("Cam.write_csv", || -> PyResult<_> {
+            let p = crate::util::detach(py, || self.inner.profile(theta_min, theta_max, n))?
+                .map_err(cam_err)?;
+            crate::util::detach(py, || p.write_csv_file(&path))?.map_err(export_err)
+        })
     }
 
     fn __repr__(&self) -> String {
@@ -779,24 +739,21 @@ fn smallest_cam_constant(
     max_pressure_angle_rad: f64,
     min_curvature_over_roller: f64,
 ) -> PyResult<f64> {
-    crate::errors::called(
-        "pyankle.smallest_cam_constant",
-        (|| -> PyResult<_> {
-            let form = if exact { CurvatureForm::Exact } else { CurvatureForm::Eq26 };
-            crate::util::detach(py, || {
-                cam::smallest_cam_constant(
-                    &cam.inner,
-                    theta_min,
-                    theta_max,
-                    n,
-                    limits(max_pressure_angle_rad, min_curvature_over_roller),
-                    margin,
-                    form,
-                )
-            })?
-            .map_err(cam_err)
-        })(),
-    )
+    crate::errors::called("pyankle.smallest_cam_constant", || -> PyResult<_> {
+        let form = if exact { CurvatureForm::Exact } else { CurvatureForm::Eq26 };
+        crate::util::detach(py, || {
+            cam::smallest_cam_constant(
+                &cam.inner,
+                theta_min,
+                theta_max,
+                n,
+                limits(max_pressure_angle_rad, min_curvature_over_roller),
+                margin,
+                form,
+            )
+        })?
+        .map_err(cam_err)
+    })
 }
 
 /// Fig 12: max|φ| (rad) over [theta_min, theta_max] for each eccentricity (rows, m) and follower
@@ -817,44 +774,41 @@ fn cam_design_map<'py>(
     theta_max: f64,
     n: usize,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    crate::errors::called(
-        "pyankle.cam_design_map",
-        (|| -> PyResult<_> {
-            let (d, k) = (
-                f64_array(eccentricity_m, "eccentricity_m")?,
-                f64_array(follower_rate_n_per_m, "follower_rate_n_per_m")?,
-            );
-            let (d, k) = (&d[..], &k[..]);
-            if d.len().saturating_mul(k.len()) > cam::MAX_DESIGN_MAP_CELLS {
-                // The core's refusal, before any work.
-                if let Err(e) = cam::cam_design_map(&cam.inner, d, k, 0.0, 1.0, 2) {
-                    return Err(cam_err(e));
-                }
+    crate::errors::called("pyankle.cam_design_map", || -> PyResult<_> {
+        let (d, k) = (
+            f64_array(eccentricity_m, "eccentricity_m")?,
+            f64_array(follower_rate_n_per_m, "follower_rate_n_per_m")?,
+        );
+        let (d, k) = (&d[..], &k[..]);
+        if d.len().saturating_mul(k.len()) > cam::MAX_DESIGN_MAP_CELLS {
+            // The core's refusal, before any work.
+            if let Err(e) = cam::cam_design_map(&cam.inner, d, k, 0.0, 1.0, 2) {
+                return Err(cam_err(e));
             }
-            // Row by row without the GIL, checking for KeyboardInterrupt between rows.
-            let mut v = Vec::with_capacity(d.len() * k.len());
-            for row in d {
-                let r = crate::util::no_panic(|| {
-                    crate::util::detach(py, || {
-                        cam::cam_design_map(
-                            &cam.inner,
-                            std::slice::from_ref(row),
-                            k,
-                            theta_min,
-                            theta_max,
-                            n,
-                        )
-                    })?
-                    .map_err(cam_err)
-                })?;
-                v.extend(r);
-                py.check_signals()?;
-            }
-            let a = PyArray1::from_vec(py, v).reshape([d.len(), k.len()])?;
-            a.readwrite().make_nonwriteable();
-            Ok(a)
-        })(),
-    )
+        }
+        // Row by row without the GIL, checking for KeyboardInterrupt between rows.
+        let mut v = Vec::with_capacity(d.len() * k.len());
+        for row in d {
+            let r = crate::util::no_panic(|| {
+                crate::util::detach(py, || {
+                    cam::cam_design_map(
+                        &cam.inner,
+                        std::slice::from_ref(row),
+                        k,
+                        theta_min,
+                        theta_max,
+                        n,
+                    )
+                })?
+                .map_err(cam_err)
+            })?;
+            v.extend(r);
+            py.check_signals()?;
+        }
+        let a = PyArray1::from_vec(py, v).reshape([d.len(), k.len()])?;
+        a.readwrite().make_nonwriteable();
+        Ok(a)
+    })
 }
 
 // ---------------------------------------------------------------- bench analysis
@@ -920,24 +874,21 @@ fn bench_analysis(
     cylinder_radius_m: f64,
     coefficients: &Bound<'_, PyAny>,
 ) -> PyResult<BenchAnalysis> {
-    crate::errors::called(
-        "pyankle.bench_analysis",
-        (|| -> PyResult<_> {
-            let (a, b, c, k) = (
-                f64_array(delta_y_m, "delta_y_m")?,
-                f64_array(force_x_n, "force_x_n")?,
-                f64_array(force_z_n, "force_z_n")?,
-                f64_array(coefficients, "coefficients")?,
-            );
-            let (a, b, c) = (&a[..], &b[..], &c[..]);
-            let spring =
-                ParallelSpring::new(&k[..]).map_err(|e| ParameterError::new_err(e.to_string()))?;
-            let fixture = Fixture { x0_m, y0_m, cylinder_radius_m };
-            crate::util::detach(py, || bench::bench_analysis(a, b, c, fixture, &spring))?
-                .map(|inner| BenchAnalysis { inner })
-                .map_err(bench_err)
-        })(),
-    )
+    crate::errors::called("pyankle.bench_analysis", || -> PyResult<_> {
+        let (a, b, c, k) = (
+            f64_array(delta_y_m, "delta_y_m")?,
+            f64_array(force_x_n, "force_x_n")?,
+            f64_array(force_z_n, "force_z_n")?,
+            f64_array(coefficients, "coefficients")?,
+        );
+        let (a, b, c) = (&a[..], &b[..], &c[..]);
+        let spring =
+            ParallelSpring::new(&k[..]).map_err(|e| ParameterError::new_err(e.to_string()))?;
+        let fixture = Fixture { x0_m, y0_m, cylinder_radius_m };
+        crate::util::detach(py, || bench::bench_analysis(a, b, c, fixture, &spring))?
+            .map(|inner| BenchAnalysis { inner })
+            .map_err(bench_err)
+    })
 }
 
 /// Least-squares shims (Eqs 36–39), m: returns (s̄₁ measured preload error, s̄₂ preload the
@@ -950,19 +901,15 @@ fn shim_correction(
     cam: &Cam,
     measured_rate_n_per_m: f64,
 ) -> PyResult<(f64, f64, f64)> {
-    crate::errors::called(
-        "pyankle.shim_correction",
-        (|| -> PyResult<_> {
-            let (a, b) =
-                (f64_array(theta, "theta")?, f64_array(measured_torque, "measured_torque")?);
-            let (a, b) = (&a[..], &b[..]);
-            let s = crate::util::detach(py, || {
-                bench::shim_correction(a, b, &cam.inner, measured_rate_n_per_m)
-            })?
-            .map_err(bench_err)?;
-            Ok((s.measured_shim_m, s.design_shim_m, s.correction_m))
-        })(),
-    )
+    crate::errors::called("pyankle.shim_correction", || -> PyResult<_> {
+        let (a, b) = (f64_array(theta, "theta")?, f64_array(measured_torque, "measured_torque")?);
+        let (a, b) = (&a[..], &b[..]);
+        let s = crate::util::detach(py, || {
+            bench::shim_correction(a, b, &cam.inner, measured_rate_n_per_m)
+        })?
+        .map_err(bench_err)?;
+        Ok((s.measured_shim_m, s.design_shim_m, s.correction_m))
+    })
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
