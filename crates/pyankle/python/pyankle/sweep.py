@@ -157,11 +157,11 @@ def sweep(
 
     rows = SweepResult()
     for i, p in enumerate(points):
-        e = failed[i]
-        if e is not None:
+        err = failed[i]
+        if err is not None:
             if errors == "raise":
-                raise _with_point(e, f"sweep: {_fn_name(fn)}({_args(p)}) failed: {e}") from e
-            rows.append({**p, "error": f"{type(e).__name__}: {e}"})
+                raise _with_point(err, f"sweep: {_fn_name(fn)}({_args(p)}) failed: {err}") from err
+            rows.append({**p, "error": f"{type(err).__name__}: {err}"})
         else:
             rows.append(_row(p, outcomes[i]))
     return rows
