@@ -6,6 +6,8 @@ from typing import Any, Dict, Optional, Tuple, Union, final
 import numpy as np
 import numpy.typing as npt
 
+from pyankle._results import StateMachineRun
+
 _FloatArray = npt.NDArray[np.float64]
 _ArrayLike = Union[float, npt.ArrayLike]
 
@@ -718,7 +720,7 @@ class GaitStateMachine:
         left: npt.ArrayLike,
         right: npt.ArrayLike,
         knee_angle_rad: npt.ArrayLike,
-    ) -> dict[str, Any]: ...
+    ) -> StateMachineRun: ...
     def set_tunables(self, tunables: dict[str, Any]) -> None: ...
     @property
     def tunables(self) -> dict[str, Any]: ...
