@@ -176,7 +176,7 @@ def test_flynn_numbers_are_the_apis(page) -> None:
     assert page.values["flynn.fig3.k130_min_peak_power_w"] == pytest.approx(float(np.min(d.peak_power_w[i])), rel=1e-12)
     et = pyankle.energy_transfer(g)
     assert page.values["flynn.fig9.energy_reduction_pct"] == pytest.approx(100 * et.energy_reduction, rel=1e-12)
-    e0, e1 = et.ankle_energy_j
+    e0, e1 = et.ankle_positive_energy_j
     assert page.values["flynn.fig9.energy_reduction_j"] == pytest.approx(e0 - e1, rel=1e-12)
     rows = pyankle.fig6_table(g)
     for i, r in enumerate(rows):

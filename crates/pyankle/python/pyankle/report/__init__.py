@@ -196,8 +196,8 @@ def realmuto_fig5(outdir: str) -> Section:
     degrees = [1, 2, 3, 4, 5, 6]
     optima, norm = pyankle.degree_sweep(*args, degrees, (0.0, 0.0, 1.0))
     s = Section("realmuto.fig5", "Realmuto Fig. 5: normalised costs against the degree n (w = [0 0 1])", P.SOURCES["realmuto.fig5"])
-    t = [o.peak_torque for o in optima]
-    pp = [o.peak_positive_power for o in optima]
+    t = [o.peak_torque_nm for o in optima]
+    pp = [o.peak_positive_power_w for o in optima]
     s.rows += [
         Row("realmuto.fig5.peak_torque_drop_pea1_to_pea2_pct", "peak torque drop PEA₁ → PEA₂ (%)", P.PAPER["realmuto.fig5.peak_torque_drop_pea1_to_pea2_pct"], 100 * (1 - t[1] / t[0]), REASON_PALMER),
         Row("realmuto.fig5.peak_torque_drop_pea1_to_pea6_pct", "peak torque drop PEA₁ → PEA₆ (%)", P.PAPER["realmuto.fig5.peak_torque_drop_pea1_to_pea6_pct"], 100 * (1 - t[5] / t[0]), REASON_PALMER),
@@ -479,7 +479,7 @@ def flynn_fig9(outdir: str) -> Section:
 
     g = _gait80()
     r = energy_transfer(g)
-    e0, e1 = r.ankle_energy_j
+    e0, e1 = r.ankle_positive_energy_j
     s = Section("flynn.fig9", "Flynn Fig. 9: ankle motor power without and with the knee's energy transfer", P.SOURCES["flynn.fig9"])
     why = (
         "The lever lengths, release angle, cable stiffness and CoP threshold are inferred (the paper "
