@@ -16,6 +16,10 @@ KEEP = [
     "right_grf_vertical_N",
     "left_knee_angle_rad",
     "right_knee_angle_rad",
+    "left_ankle_angle_rad",
+    "right_ankle_angle_rad",
+    "left_ankle_moment_Nm",
+    "right_ankle_moment_Nm",
     "left_cop_fore_aft_m",
     "belt_speed_m_per_s",
 ]
