@@ -55,6 +55,9 @@ pub enum Override {
     Motor(String),
     /// `[recorder] enabled = true` and `dir` (`--record DIR`).
     Record(PathBuf),
+    /// `[sim.trial] file` (made absolute) and `gait.prosthesis_side` from the trial's columns
+    /// (`--trial FILE`, `crate::trial::prosthesis_side_of`).
+    Trial(PathBuf),
 }
 
 impl Override {
@@ -80,6 +83,29 @@ impl Override {
                 let r = section(t, "recorder")?;
                 r.insert("enabled".into(), Value::Boolean(true));
                 r.insert("dir".into(), Value::String(dir.display().to_string()));
+            }
+            Override::Trial(file) => {
+                let bad = |why: String| ConfigError::Unusable {
+                    key: "sim.trial.file",
+                    value: format!("{:?} (--trial)", file.display().to_string()),
+                    why,
+                };
+                let file = std::path::absolute(file).map_err(|e| bad(e.to_string()))?;
+                let side =
+                    crate::trial::prosthesis_side_of(&file).map_err(|e| bad(format!("{e:#}")))?;
+                section(t, "gait")?.insert("prosthesis_side".into(), Value::String(side.into()));
+                let sim = section(t, "sim")?;
+                let tr =
+                    match sim.entry("trial").or_insert_with(|| Value::Table(toml::Table::new())) {
+                        Value::Table(tr) => tr,
+                        other => {
+                            return Err(ConfigError::Key {
+                                key: "sim.trial".into(),
+                                message: format!("expected a table, found {}", other.type_str()),
+                            });
+                        }
+                    };
+                tr.insert("file".into(), Value::String(file.display().to_string()));
             }
         }
         Ok(())
@@ -213,6 +239,8 @@ pub struct WalkArgs {
     pub motor: Option<String>,
     pub sim_args: Vec<String>,
     pub record: Option<PathBuf>,
+    /// A recorded trial to walk (`--trial FILE`, [`Override::Trial`]).
+    pub trial: Option<PathBuf>,
 }
 
 /// `ankled walk`: the simulator and the daemon as two processes, scored. Both children run
@@ -223,12 +251,22 @@ pub fn walk(args: WalkArgs) -> Result<WalkSummary, CliError> {
     let mut overrides = vec![Override::Instance(format!("walk{}", std::process::id()))];
     overrides.extend(args.motor.map(Override::Motor));
     overrides.extend(args.record.map(Override::Record));
+    overrides.extend(args.trial.map(Override::Trial));
     let cfg = load_config(args.config.as_deref(), &overrides)?;
     preflight(&cfg, args.config.as_deref())?;
+    // A trial: loaded here too (a bad file fails before any process starts), scored on its events.
+    let trial = if cfg.sim.trial.file.is_empty() {
+        None
+    } else {
+        Some(crate::trial::Trial::load(Path::new(&cfg.sim.trial.file), &cfg.sim.trial.segment)?)
+    };
     let (ankled, sim) = WalkOptions::sibling_binaries().context("cannot locate the binaries")?;
     let tmp = PrivateTempDir::new("ankled-walk")?;
     let config_path = tmp.write("config.toml", cfg.source_toml())?;
-    let timeout = Duration::from_secs_f64(30.0 + 3.0 * args.strides as f64 * cfg.sim.stride_s);
+    let trial_s = trial.as_ref().map_or(0.0, |t| t.span_s().1 - cfg.sim.trial.start_s);
+    let timeout = Duration::from_secs_f64(
+        30.0 + 3.0 * (args.strides as f64 * cfg.sim.stride_s).max(trial_s + cfg.sim.stand_s),
+    );
     let opts = WalkOptions {
         ankled,
         sim,
@@ -240,7 +278,12 @@ pub fn walk(args: WalkArgs) -> Result<WalkSummary, CliError> {
     };
     let rec = walk::run_and_record(&opts)?;
     tmp.close()?;
-    Ok(walk::score(&rec, &opts.config))
+    let mut summary = walk::score(&rec, &opts.config);
+    if let Some(t) = &trial {
+        let clock = crate::trial::TrialClock::of(&opts.config);
+        summary.trial = Some(crate::trial::score(&rec.truth, &rec.status, t, clock));
+    }
+    Ok(summary)
 }
 
 /// A directory of its own under the temporary directory (`$TMPDIR`), mode 0700, removed with

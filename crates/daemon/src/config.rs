@@ -478,6 +478,49 @@ pub struct Sim {
     pub insole_noise_n: f64,
     /// Joint angle noise σ, deg (on top of quantisation).
     pub angle_noise_deg: f64,
+    /// `[sim.trial]`: a recorded trial instead of the embedded walker (`--trial FILE`).
+    pub trial: SimTrial,
+    /// `[sim.sensor]`: the insoles' seeded sensor models (knee-core `sensor_model`), trial only.
+    pub sensor: SimSensor,
+}
+
+/// `[sim.trial]`: drive the simulator from a recorded trial (`crate::trial`); `file = ""` walks
+/// the embedded gait (`sim.gait`).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SimTrial {
+    /// The trial's time series (CSV, `crate::trial` says which columns); `""` = none.
+    pub file: String,
+    /// The segment to play (the file's `segment` column), e.g. `"pre"`.
+    pub segment: String,
+    /// Where playback starts on the segment's clock, s.
+    pub start_s: f64,
+}
+
+/// `[sim.sensor]`: per-foot sensor errors on the trial's insoles (knee-core
+/// `sensor_model::SensorModel`, signs of offset, drift and gain drawn from `sim.seed` per foot).
+/// All zero = clean (the trial's own force-plate noise only).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SimSensor {
+    /// Offset magnitude per foot, N.
+    pub offset_n: f64,
+    /// Drift magnitude per foot, N per minute.
+    pub drift_n_per_min: f64,
+    /// Gain error magnitude (0.2 = ±20 %).
+    pub gain_error: f64,
+    /// White-noise σ of each foot's sum, N.
+    pub noise_sd_n: f64,
+    /// Quantisation step of each foot's sum, N (0 = none).
+    pub quantum_n: f64,
+    /// Saturation of each foot's sum, N (0 = none).
+    pub saturation_n: f64,
+    /// Probability that a foot's insole frame is dropped (the driver repeats the last one).
+    pub drop_probability: f64,
+    /// A prosthesis-insole channel that freezes at `stuck_from_s` (−1 = none).
+    pub stuck_channel: i32,
+    /// When the stuck channel freezes, s of simulated time.
+    pub stuck_from_s: f64,
 }
 
 /// `over` merged over the embedded default (unknown keys are refused by `merge`).
@@ -1070,6 +1113,26 @@ pub static RULES: &[Rule] = &[
     rule!("sim.load_cell_noise_n", N, daemon(0.0, 1000.0), sim.load_cell_noise_n),
     rule!("sim.insole_noise_n", N, daemon(0.0, 100.0), sim.insole_noise_n),
     rule!("sim.angle_noise_deg", Unit::Same("deg"), daemon(0.0, 10.0), sim.angle_noise_deg),
+    // A recorded trial is minutes long; an hour bounds a typo.
+    rule!("sim.trial.start_s", S, daemon(0.0, 3600.0), sim.trial.start_s),
+    // The sensor models' magnitudes: at most a body weight of offset, 100 N/min of drift (a
+    // broken sensor within a minute), a gain error short of a sign change, σ 100 N, a 100 N step.
+    rule!("sim.sensor.offset_n", N, daemon(0.0, 1000.0), sim.sensor.offset_n),
+    rule!(
+        "sim.sensor.drift_n_per_min",
+        Unit::Same("N/min"),
+        daemon(0.0, 100.0),
+        sim.sensor.drift_n_per_min
+    ),
+    rule!("sim.sensor.gain_error", NONE, daemon(0.0, 0.9), sim.sensor.gain_error),
+    rule!("sim.sensor.noise_sd_n", N, daemon(0.0, 100.0), sim.sensor.noise_sd_n),
+    rule!("sim.sensor.quantum_n", N, daemon(0.0, 100.0), sim.sensor.quantum_n),
+    // 0 = none; else a 100 kN sum is beyond any insole.
+    rule!("sim.sensor.saturation_n", N, daemon(0.0, 1e5), sim.sensor.saturation_n),
+    rule!("sim.sensor.drop_probability", NONE, daemon(0.0, 0.5), sim.sensor.drop_probability),
+    // −1 = none, else one of the 64 channels.
+    rule!("sim.sensor.stuck_channel", NONE, daemon(-1.0, 63.0), sim.sensor.stuck_channel),
+    rule!("sim.sensor.stuck_from_s", S, daemon(0.0, 1e6), sim.sensor.stuck_from_s),
 ];
 
 /// Standard gravity, m/s² (the user's weight for [`CROSS_RULES`]).

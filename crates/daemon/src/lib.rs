@@ -35,6 +35,7 @@ pub mod safety;
 pub mod si;
 pub mod sim;
 pub mod transport;
+pub mod trial;
 pub mod tunables;
 pub mod walk;
 

@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! ankled run   [--config FILE] [--instance NAME] [--max-cycles N]   # the service (systemd)
-//! ankled walk  [--config FILE] [--strides N] [--motor CHOICE]      # the main job: sim + daemon
+//! ankled walk  [--config FILE] [--strides N] [--motor CHOICE] [--trial FILE]  # the main job: sim + daemon
 //! ankled check-config FILE                                         # validate, print nothing else
 //! ankled print-default-config                                      # the embedded default TOML
 //! ankled ctl [--socket PATH] [--json] get [KEY] | set KEY VALUE | status | record start|stop
@@ -61,6 +61,11 @@ enum Cmd {
         /// Record the daemon's cycles (MCAP) into this folder.
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Walk a recorded trial (CSV time series, e.g. data/gait/trials/…_timeseries.csv)
+        /// instead of the embedded gait; sets the prosthesis side from the trial, scores its
+        /// events.
+        #[arg(long)]
+        trial: Option<PathBuf>,
     },
     /// Validate a configuration file.
     CheckConfig { file: PathBuf },
@@ -150,6 +155,7 @@ fn main() -> ExitCode {
         motor: None,
         sim_arg: vec![],
         record: None,
+        trial: None,
     }) {
         Cmd::Run { config, instance, max_cycles, record } => {
             let args = RunArgs { config, instance, max_cycles, record };
@@ -174,8 +180,8 @@ fn main() -> ExitCode {
                 Err(e) => fail("ankled", &e),
             }
         }
-        Cmd::Walk { config, strides, motor, sim_arg, record } => {
-            match cli::walk(WalkArgs { config, strides, motor, sim_args: sim_arg, record }) {
+        Cmd::Walk { config, strides, motor, sim_arg, record, trial } => {
+            match cli::walk(WalkArgs { config, strides, motor, sim_args: sim_arg, record, trial }) {
                 Ok(s) => {
                     println!("{s}");
                     if s.daemon_exit == Some(0) { ExitCode::SUCCESS } else { ExitCode::FAILURE }

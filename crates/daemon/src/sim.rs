@@ -42,9 +42,14 @@
 //!   applied at the next tick. The command deadline still governs going safe. With `"timer"` the
 //!   driver neither signals nor waits: the command is read at the next tick.
 //! * **Fault injection** (`--inject KIND@SECONDS`) for the fault tests.
+//! * **Recorded trial** (`[sim.trial] file`, `--trial FILE`): the joints, both insoles (through
+//!   the `[sim.sensor]` models) and the truth (state, strides, reference torque) come from the
+//!   trial instead of the walker's gait; the process stops at the segment's end. See
+//!   [`crate::trial`].
 
 use crate::config::{Config, MotorChoice};
 use crate::si::{drive_from, et_cable_from, load_gait, maccepa_from};
+use crate::trial::TrialDrive;
 use ankle_core::GaitCycle;
 use ankle_core::maccepa::MaccepaAt;
 use ankle_core::motor::Drive;
@@ -322,6 +327,10 @@ pub struct Simulator {
     /// The ramp's velocity set-point while timed out.
     ramp: Option<f64>,
     rejected: bool,
+    /// Prosthesis heel strikes of the trial so far.
+    trial_strides: u64,
+    /// `[sim.trial]`: the recorded trial as the walker, insoles and truth (`crate::trial`).
+    trial: Option<Box<TrialDrive>>,
 }
 
 /// What one simulator cycle produced.
@@ -387,7 +396,23 @@ impl Simulator {
             cmd_step: None,
             ramp: None,
             rejected: false,
+            trial_strides: 0,
+            trial: if s.trial.file.is_empty() {
+                None
+            } else {
+                Some(Box::new(TrialDrive::new(cfg)?))
+            },
         })
+    }
+
+    /// The recorded trial driving this simulator, if any.
+    pub fn trial(&self) -> Option<&TrialDrive> {
+        self.trial.as_deref()
+    }
+
+    /// Whether a recorded trial has played to its segment's end (never without one).
+    pub fn finished(&self) -> bool {
+        self.trial.as_ref().is_some_and(|d| d.finished(self.t_s))
     }
 
     /// Sets the driver epoch carried by every frame from now on.
@@ -413,9 +438,9 @@ impl Simulator {
         self.ramp.is_some()
     }
 
-    /// Completed strides since walking began.
+    /// Completed strides since walking began (a trial's: its prosthesis heel strikes).
     pub fn strides(&self) -> u64 {
-        self.strides
+        self.trial.as_ref().map_or(self.strides, |_| self.trial_strides)
     }
 
     fn quantise(&mut self, v: f64) -> f64 {
@@ -463,8 +488,12 @@ impl Simulator {
             }
         }
         let g = self.gait.sample(self.phase);
-        let (theta, knee) =
-            if standing { (0.0, 0.0) } else { (g.ankle_angle_rad, g.knee_angle_rad) };
+        let trial_sample = self.trial.as_mut().map(|d| d.sample(self.t_s));
+        let (theta, knee) = match trial_sample {
+            Some(x) => (x.ankle_rad, x.knee_rad),
+            None if standing => (0.0, 0.0),
+            None => (g.ankle_angle_rad, g.knee_angle_rad),
+        };
 
         // The command deadline (module docs).
         let cmd_omega = if self.cmd.motor_velocity_rad_s.is_finite() {
@@ -541,8 +570,16 @@ impl Simulator {
         s.moment_arm_angle_rad = self.quantise(self.motor.phi);
         let mut ins_p = [0.0f32; INSOLE_CHANNELS];
         let mut ins_s = [0.0f32; INSOLE_CHANNELS];
-        let pc = self.foot(self.phase, standing, &mut ins_p);
-        let sc = self.foot((self.phase + SOUND_LEG_PHASE_OFFSET).fract(), standing, &mut ins_s);
+        let (pc, sc) = match (self.trial.as_mut(), trial_sample) {
+            (Some(d), Some(x)) => {
+                d.insoles(self.t_s, &x, &mut ins_p, &mut ins_s);
+                (false, false)
+            }
+            _ => (
+                self.foot(self.phase, standing, &mut ins_p),
+                self.foot((self.phase + SOUND_LEG_PHASE_OFFSET).fract(), standing, &mut ins_s),
+            ),
+        };
         s.insole_prosthesis_n = ins_p;
         s.insole_sound_n = ins_s;
 
@@ -558,7 +595,7 @@ impl Simulator {
         } else {
             self.torque_fraction * self.reference.sample(self.phase).ankle_torque_nm
         };
-        let truth = TruthFrame {
+        let mut truth = TruthFrame {
             gait_state: true_state,
             seq: self.seq,
             t_ns,
@@ -578,6 +615,16 @@ impl Simulator {
             et_lock_state: s.et_lock_state,
             ..TruthFrame::default()
         };
+        if let (Some(d), Some(x)) = (self.trial.as_mut(), trial_sample) {
+            // The trial's truth (`crate::trial` module docs).
+            let tt = d.truth(self.t_s);
+            self.trial_strides = tt.strides;
+            truth.gait_state = tt.gait_state;
+            truth.strides = tt.strides;
+            truth.phase = tt.phase;
+            truth.stride_s = tt.stride_s;
+            truth.reference_torque_nm = self.torque_fraction * x.ankle_moment_nm;
+        }
         SimOutput { sensor: s, truth }
     }
 
@@ -753,7 +800,10 @@ pub fn run_process(cfg: &Config, opts: &SimOptions) -> anyhow::Result<u64> {
         truth.commands_applied_in_period = applied_in_period;
         truth.commands_late = late;
         transport::send(&truth_pub, &truth);
-        if opts.strides.is_some_and(|n| sim.strides() >= n) || rt::terminate_count() > 0 {
+        if opts.strides.is_some_and(|n| sim.strides() >= n)
+            || sim.finished()
+            || rt::terminate_count() > 0
+        {
             break;
         }
         deadline += period;

@@ -144,6 +144,8 @@ pub struct WalkSummary {
     pub episode_faults: u32,
     pub degraded: u32,
     pub daemon_exit: Option<i32>,
+    /// A recorded trial's score against its own events (`crate::trial::score`).
+    pub trial: Option<crate::trial::TrialScore>,
 }
 
 /// Starts `bin` with stdin and stdout closed and stderr piped (the walk and the process tests).
@@ -573,7 +575,11 @@ impl fmt::Display for WalkSummary {
             mode_name(self.final_mode),
             self.daemon_exit.map_or("?".to_string(), |c| c.to_string()),
             self.lost_status
-        )
+        )?;
+        if let Some(t) = &self.trial {
+            write!(f, "\n{t}")?;
+        }
+        Ok(())
     }
 }
 

@@ -1,7 +1,7 @@
 //! `ankle-sim`: the simulated prosthesis process (see `ankled::sim`).
 //!
 //! ```text
-//! ankle-sim [--config FILE] [--instance NAME] [--strides N] [--inject KIND@SECONDS]...
+//! ankle-sim [--config FILE] [--instance NAME] [--strides N] [--inject KIND@SECONDS]... [--trial FILE]
 //! ```
 
 use ankled::sim::{Injection, SimOptions, run_process};
@@ -31,6 +31,10 @@ struct Cli {
     /// `sensor_ready` event not signalled).
     #[arg(long, value_parser = parse_injection)]
     inject: Vec<(Injection, f64)>,
+    /// Drive the prosthesis from a recorded trial (sets `[sim.trial] file` and the prosthesis
+    /// side from the trial; see `ankled::trial`).
+    #[arg(long)]
+    trial: Option<PathBuf>,
 }
 
 fn parse_injection(s: &str) -> Result<(Injection, f64), String> {
@@ -41,7 +45,10 @@ fn parse_injection(s: &str) -> Result<(Injection, f64), String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let cfg = match ankled::load_config(cli.config.as_deref(), cli.instance.as_deref()) {
+    let mut overrides: Vec<ankled::cli::Override> =
+        cli.instance.map(ankled::cli::Override::Instance).into_iter().collect();
+    overrides.extend(cli.trial.map(ankled::cli::Override::Trial));
+    let cfg = match ankled::cli::load_config(cli.config.as_deref(), &overrides) {
         Ok(c) => c,
         Err(e) => {
             eprintln!("ankle-sim: {e}");
