@@ -61,7 +61,9 @@
 //! kind, knee-core's `score_events` matches them to the trial's events within [`TOLERANCE_S`]
 //! inside the walking window and the played span (from the first cycle out of the fallback, to
 //! the last truth frame less the tolerance): hits, misses, spurious, median error. Also the
-//! fallback's share of the window's cycles and the state agreement with the truth.
+//! fallback's share of the window's cycles from the machine's lock-on (its first cycle out of the
+//! start-up fallback, which a slice starting mid-trial spends its first stride in), and the state
+//! agreement with the truth.
 
 use crate::config::Config;
 use ankle_msgs::{INSOLE_CHANNELS, StatusFrame, TruthFrame, gait_state};
@@ -571,7 +573,9 @@ pub struct TrialScore {
     pub prosthesis_side: &'static str,
     /// The scored span on the trial clock, s.
     pub scored_s: (f64, f64),
-    /// Fallback cycles / cycles in the walking window (played part).
+    /// When the machine first left its start-up fallback (trial clock), s.
+    pub locked_on_s: f64,
+    /// Fallback cycles / cycles in the walking window (played part, from the lock-on).
     pub fallback_fraction: f64,
     pub window_cycles: usize,
     /// Cycles whose state equals the truth (truth known) in the scored span.
@@ -652,7 +656,7 @@ pub fn score(
     let (mut n, mut fb, mut agree, mut known) = (0usize, 0usize, 0usize, 0usize);
     for st in status.iter().filter(|s| s.sensor_seq > 0) {
         let t = t_of(st);
-        if t >= w0 && t <= w1 {
+        if t >= lo && t <= w1 {
             n += 1;
             fb += (st.gait_state == gait_state::FALLBACK) as usize;
         }
@@ -670,6 +674,7 @@ pub fn score(
         segment: trial.segment.clone(),
         prosthesis_side: trial.prosthesis_side,
         scored_s: (lo, hi),
+        locked_on_s: first_walking.unwrap_or(f64::NAN),
         fallback_fraction: if n > 0 { fb as f64 / n as f64 } else { f64::NAN },
         window_cycles: n,
         state_agreement: if known > 0 { agree as f64 / known as f64 } else { f64::NAN },
@@ -704,7 +709,8 @@ impl fmt::Display for TrialScore {
         )?;
         writeln!(
             f,
-            "  fallback {:.2} % of {} cycles in the walking window; gait states agreeing with the events {:.1} %",
+            "  locked on at t = {:.2} s; fallback {:.2} % of the {} cycles in the walking window after it; gait states agreeing with the events {:.1} %",
+            self.locked_on_s,
             100.0 * self.fallback_fraction,
             self.window_cycles,
             100.0 * self.state_agreement
