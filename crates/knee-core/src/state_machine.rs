@@ -42,6 +42,19 @@
 //! unloaded (once debounced) and its CoP is not trusted (`None`). An invalid reading is bridged by
 //! the last valid one for `dropout_grace_s` without leaving the walking states.
 //!
+//! **The zero tracker** (an automatic swing-phase tare): each foot's contact thresholds and noise
+//! floor apply to the reading above its unloaded zero `z`, not to the raw reading. While the
+//! foot's debounced contact is off, at least [`ZERO_SETTLE_S`] after its last contact, and its
+//! reading `F` lies within the noise floor of the zero (`|F − z| < contact_off_n`), `z` follows
+//! it: `z ← z + (Δt/τ)(F − z)`, `τ` = [`ZERO_TAU_S`], `|z| ≤` [`ZERO_MAX_N`]; `z` starts at 0 (a
+//! tared sensor). Why: with fixed thresholds an offset shifts every edge. A sensor reading +10 N
+//! high, drifting +5 N/min, with a −20 % gain (the scoring figures) sits 10–15 N above zero
+//! unloaded, so the 20 N off threshold is crossed only when the true load has fallen to 6–12 N
+//! instead of 20 N: toe-offs come one 100 Hz sample (10–20 ms) late, and the slowest beyond the
+//! 40 ms tolerance (measured on the real trial, seed 2: 85.7 % within 40 ms); one reading −10 N
+//! low does the same to heel strikes. The gain error is not tracked (it scales the loaded
+//! reading; at the thresholds it moves an edge by a fifth of 20 N).
+//!
 //! Defaults, and why (all tunables, [`SCALAR_TUNABLES`]): the contact thresholds (40 N on, 20 N
 //! off, 80 N at once, [`crate::insole`]) are 5 %, 2.5 % and 10 % of an 80 kg body weight, above the
 //! worst unloaded reading of the sensor figures the project scores against (offset ±10 N, drift 5
@@ -320,6 +333,22 @@ impl Default for Tunables {
     }
 }
 
+/// The zero tracker's time constant, s (module docs: the zero tracker). Frozen, not a tunable:
+/// 0.2 s averages 20 samples of a 100 Hz insole (the estimate's noise is σ·√(α/(2−α)) ≈ 0.16 σ
+/// with α = 0.05; 0.05 σ at 1 kHz) and follows a step of the offset to 95 % within two swings
+/// (≈ 0.3 s of settled swing each: 1 − e^(−0.6/0.2)); drift of minutes is followed with a lag of
+/// a fraction of a newton.
+pub const ZERO_TAU_S: f64 = 0.2;
+/// How long after the foot's last contact the zero tracker waits, s: the unloading tail of a
+/// toe-off (the trial's GRF falls through its last 20 N within about 50 ms) is not the zero;
+/// 0.1 s is twice that and a quarter of a swing.
+pub const ZERO_SETTLE_S: f64 = 0.1;
+/// The largest zero the tracker follows, N: the worst unloaded error of the scoring figures
+/// (offset 10 N + drift 5 N/min between tares) several times over; a zero beyond it is a sensor
+/// to re-tare (`ankled ctl tare`), and the bound keeps a foot resting on something in swing from
+/// being learned away.
+pub const ZERO_MAX_N: f64 = 50.0;
+
 /// The range of [`Tunables::cop_threshold_m`], m: past the heel, and short of 0.5 m, twice the
 /// 0.24 m insole (a threshold beyond the foot is never reached; the bound only catches a unit
 /// error, the state machine's timeout handles a threshold past the toe).
@@ -544,6 +573,10 @@ struct Foot {
     /// The previous reading's (force, CoP) bits and since when it has not changed.
     same: (u64, u64),
     same_since_s: f64,
+    /// The unloaded zero (module docs: the zero tracker), N, and the last time the foot was in
+    /// contact, s.
+    zero_n: f64,
+    loaded_s: f64,
 }
 
 impl Foot {
@@ -575,11 +608,26 @@ impl Foot {
         });
         match load {
             Some((force_n, cop_m)) => {
-                let edge = self.detector.step(t_s, force_n);
+                // Thresholds apply to the reading above the tracked unloaded zero.
+                let net_n = force_n - self.zero_n;
+                let edge = self.detector.step(t_s, net_n);
+                let contact = self.detector.contact();
+                if contact {
+                    self.loaded_s = t_s;
+                } else if t_s - self.loaded_s >= ZERO_SETTLE_S && net_n.abs() < tn.contact.off_n {
+                    // Unloaded and settled: the reading is the zero plus noise (module docs).
+                    // The first valid reading only starts the clock (no previous one to weigh).
+                    let dt = if self.last_valid_s.is_finite() {
+                        (t_s - self.last_valid_s).clamp(0.0, ZERO_TAU_S)
+                    } else {
+                        0.0
+                    };
+                    let z = self.zero_n + dt / ZERO_TAU_S * (force_n - self.zero_n);
+                    self.zero_n = z.clamp(-ZERO_MAX_N, ZERO_MAX_N);
+                }
                 // The noise floor: below the off threshold the CoP is not trusted.
-                let cop_m = cop_m.filter(|_| force_n >= tn.contact.off_n);
-                self.last =
-                    FootReading { force_n, cop_m, contact: self.detector.contact(), valid: true };
+                let cop_m = cop_m.filter(|_| net_n >= tn.contact.off_n);
+                self.last = FootReading { force_n, cop_m, contact, valid: true };
                 self.last_valid_s = t_s;
                 edge
             }
@@ -625,6 +673,8 @@ impl GaitStateMachine {
             last_valid_s: f64::NEG_INFINITY,
             same: (u64::MAX, u64::MAX),
             same_since_s: f64::NEG_INFINITY,
+            zero_n: 0.0,
+            loaded_s: f64::NEG_INFINITY,
         };
         Ok(Self {
             side: config.prosthesis_side,
@@ -1094,6 +1144,82 @@ mod tests {
         assert_eq!(o.fallback, Some(FallbackReason::SensorDropout));
         assert!((tf - t_freeze - 1.05).abs() < 3e-3, "{tf}");
         assert_eq!(o.commands, LockCommands { wa_lock: true, et_lock: false });
+    }
+
+    #[test]
+    fn the_zero_tracker_follows_an_unloaded_offset_and_moves_the_edges_with_it() {
+        let m = GaitStateMachine::new(GaitConfig::default()).unwrap();
+        let tn = m.tunables();
+        let mut foot = m.prosthesis;
+        let mut ev = Events::NONE;
+        let mut t = 0.0;
+        let mut feed = |foot: &mut Foot, t: &mut f64, f: f64| {
+            let e = foot.read(*t, &FootInput::Load { force_n: f, cop_m: f64::NAN }, &tn, &mut ev);
+            *t += 1e-3;
+            e
+        };
+        // 0.5 s unloaded at +15 N, 1 kHz: the first sample starts the clock, then 500 steps of
+        // z ← z + 0.005 (15 − z): z = 15 (1 − 0.995^500) = 13.776 N (hand: 0.995^500 = e^(500
+        // ln 0.995) = 0.08157).
+        for _ in 0..501 {
+            feed(&mut foot, &mut t, 15.0);
+        }
+        assert!((foot.zero_n - 13.7765).abs() < 1e-3, "{}", foot.zero_n);
+        // A heel strike: contact once the reading is 40 N above the zero (sure at 80 N above).
+        assert_eq!(feed(&mut foot, &mut t, 15.0 + 85.0), Some(ContactEdge::On));
+        // Loaded: the zero holds.
+        let z = foot.zero_n;
+        for _ in 0..300 {
+            feed(&mut foot, &mut t, 600.0);
+        }
+        assert_eq!(foot.zero_n, z);
+        // Unloading: 33.8 N raw is 20.0 N above the zero, the off threshold: the lift-off is
+        // triggered there (raw 20 N would have been 6 N above it), and confirmed after the
+        // 10 ms debounce.
+        assert_eq!(feed(&mut foot, &mut t, z + 20.5), None);
+        assert!(foot.detector.contact());
+        let mut off_at = None;
+        for k in 0..20 {
+            if feed(&mut foot, &mut t, z + 19.5) == Some(ContactEdge::Off) {
+                off_at = Some(k);
+                break;
+            }
+        }
+        assert!(off_at.is_some_and(|k| k >= 9 && k <= 11), "{off_at:?}");
+        // Within ZERO_SETTLE_S of the contact the zero does not move; an offset beyond
+        // ZERO_MAX_N is never followed.
+        assert_eq!(foot.zero_n, z);
+    }
+
+    #[test]
+    fn the_zero_tracker_never_follows_beyond_its_bound_or_a_load() {
+        let m = GaitStateMachine::new(GaitConfig::default()).unwrap();
+        let tn = m.tunables();
+        let mut foot = m.prosthesis;
+        let mut ev = Events::NONE;
+        // A reading drifting slowly upward to 70 N (1 N per 100 ms, always within the noise
+        // floor of the zero): followed up to ZERO_MAX_N = 50 N and no further.
+        for k in 0..7000 {
+            let f = k as f64 * 0.01;
+            foot.read(
+                k as f64 * 1e-3,
+                &FootInput::Load { force_n: f, cop_m: f64::NAN },
+                &tn,
+                &mut ev,
+            );
+        }
+        assert_eq!(foot.zero_n, ZERO_MAX_N);
+        // A step to 30 N above the zero (a load, not noise) is not followed at all.
+        let mut foot = m.prosthesis;
+        for k in 0..1000 {
+            foot.read(
+                k as f64 * 1e-3,
+                &FootInput::Load { force_n: 30.0, cop_m: f64::NAN },
+                &tn,
+                &mut ev,
+            );
+        }
+        assert_eq!(foot.zero_n, 0.0);
     }
 
     #[test]

@@ -252,18 +252,13 @@ fn through_the_sensor_models_two_seeds_meet_the_goals() {
         for (s, fb) in &f.fallback {
             assert!(*fb <= 0.02, "seed {seed} {s}: fallback {fb}");
         }
+        // The goal, every row. (Before the zero tracker, seed 2's toe-offs missed it: 83.7 %
+        // within 40 ms and 16.3 % spurious at worst, "pre", left: a sensor reading +10 N high,
+        // drifting to +15 N, gain −20 %, crossed the fixed 20 N off threshold only when the true
+        // load was 6–12 N, one sample late; `state_machine`'s docs, the zero tracker.)
         for r in &f.rows {
-            if r.1.ends_with("heel_strike") {
-                assert!(r.2 >= 0.90, "seed {seed} {} {}: hits {}", r.0, r.1, r.2);
-                assert!(r.3 <= 0.05, "seed {seed} {} {}: spurious {}", r.0, r.1, r.3);
-            } else {
-                // Goal (90 % / 5 %) not met by every toe-off row: a sensor reading high (+10 N,
-                // drifting to +15 N, gain −20 %) crosses the 20 N off threshold when the true
-                // load is 6–12 N, 20–30 ms after the reference. Regression guard, measured
-                // 83.7 % / 16.3 % at worst (seed 2, "pre", left).
-                assert!(r.2 >= 0.80, "seed {seed} {} {}: hits {}", r.0, r.1, r.2);
-                assert!(r.3 <= 0.20, "seed {seed} {} {}: spurious {}", r.0, r.1, r.3);
-            }
+            assert!(r.2 >= 0.90, "seed {seed} {} {}: hits {}", r.0, r.1, r.2);
+            assert!(r.3 <= 0.05, "seed {seed} {} {}: spurious {}", r.0, r.1, r.3);
         }
         all.insert(seed, f.rows.len());
     }
