@@ -615,7 +615,7 @@ pub fn score(
     let first_walking = status
         .iter()
         .filter(|s| s.sensor_seq > 0 && s.gait_state != gait_state::FALLBACK)
-        .map(|s| t_of(s))
+        .map(&t_of)
         .find(|&t| t >= played);
     let lo = w0.max(first_walking.unwrap_or(f64::INFINITY));
     let hi = w1 - TOLERANCE_S;

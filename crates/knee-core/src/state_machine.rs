@@ -1185,7 +1185,7 @@ mod tests {
                 break;
             }
         }
-        assert!(off_at.is_some_and(|k| k >= 9 && k <= 11), "{off_at:?}");
+        assert!(off_at.is_some_and(|k| (9..=11).contains(&k)), "{off_at:?}");
         // Within ZERO_SETTLE_S of the contact the zero does not move; an offset beyond
         // ZERO_MAX_N is never followed.
         assert_eq!(foot.zero_n, z);
