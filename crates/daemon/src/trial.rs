@@ -75,9 +75,9 @@ use std::path::{Path, PathBuf};
 
 /// Where a stance's CoP starts, m from the heel (the derivation's 20 mm, module docs).
 pub const COP_START_M: f64 = 0.020;
-/// The sound foot's CoP, m from the heel: the trial has none; about 40 % of the foot (the
-/// simulator's standing CoP, `sim::STANDING_COP_FROM_HEEL_M`).
-pub const SOUND_COP_FROM_HEEL_M: f64 = crate::sim::STANDING_COP_FROM_HEEL_M;
+/// The sound foot's CoP, m from the heel: the trial has none; about 40 % of a 0.26 m foot, the
+/// quiet-standing CoP over the ankle (the simulator's `STANDING_COP_FROM_HEEL_M`).
+pub const SOUND_COP_FROM_HEEL_M: f64 = 0.10;
 /// Event matching tolerance, s (40 ms: the scoring goal's).
 pub const TOLERANCE_S: f64 = 0.040;
 
@@ -742,29 +742,6 @@ impl fmt::Display for TrialScore {
     }
 }
 
-/// Runs the trial through the simulator and a controller of the same configuration in one
-/// process (simulated time, deterministic), and scores it: the in-process figure of the walk.
-pub fn run_in_process(cfg: &Config) -> anyhow::Result<TrialScore> {
-    let mut ctl = crate::controller::Controller::new(cfg)?;
-    let mut sim = crate::sim::Simulator::new(cfg)?;
-    let trial = sim
-        .trial()
-        .map(|d| d.trial.clone())
-        .ok_or_else(|| anyhow::anyhow!("config key `sim.trial.file` is empty: no trial to run"))?;
-    let period = (1e9 / cfg.sim.rate_hz) as u64;
-    let (mut truth, mut status) = (vec![], vec![]);
-    let mut k = 0u64;
-    while !sim.finished() {
-        k += 1;
-        let out = sim.step(k * period);
-        let (cmd, st) = ctl.step(k * period, &out.sensor);
-        sim.command(&cmd);
-        truth.push(out.truth);
-        status.push(st);
-    }
-    Ok(score(&truth, &status, &trial, TrialClock::of(cfg)))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -939,7 +916,7 @@ mod tests {
                 ("noisy seed 2", format!("[sim]\nseed = 2\n{NOISY}")),
             ] {
                 let c = cfg(&format!("{extra}\n[sim.trial]\nsegment = {seg:?}\n"));
-                let s = run_in_process(&c).unwrap();
+                let s = crate::walk::trial_in_process(&c).unwrap();
                 eprintln!("== {label}\n{s}");
             }
         }

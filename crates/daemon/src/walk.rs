@@ -583,6 +583,30 @@ impl fmt::Display for WalkSummary {
     }
 }
 
+/// Runs the trial through the simulator and a controller of the same configuration in one
+/// process (simulated time, deterministic), and scores it against the trial's events
+/// (`crate::trial::score`): the in-process figure of `ankled walk --trial`.
+pub fn trial_in_process(cfg: &Config) -> anyhow::Result<crate::trial::TrialScore> {
+    let mut ctl = crate::controller::Controller::new(cfg)?;
+    let mut sim = crate::sim::Simulator::new(cfg)?;
+    let trial = sim
+        .trial()
+        .map(|d| d.trial.clone())
+        .ok_or_else(|| anyhow::anyhow!("config key `sim.trial.file` is empty: no trial to run"))?;
+    let period = (1e9 / cfg.sim.rate_hz) as u64;
+    let (mut truth, mut status) = (vec![], vec![]);
+    let mut k = 0u64;
+    while !sim.finished() {
+        k += 1;
+        let out = sim.step(k * period);
+        let (cmd, st) = ctl.step(k * period, &out.sensor);
+        sim.command(&cmd);
+        truth.push(out.truth);
+        status.push(st);
+    }
+    Ok(crate::trial::score(&truth, &status, &trial, crate::trial::TrialClock::of(cfg)))
+}
+
 /// The first status frame at or after the last sensor frame, in the given mode (for fault tests).
 pub fn first_in_mode(rec: &Recording, m: u32) -> Option<&StatusFrame> {
     rec.status.iter().find(|s| s.mode == m)
