@@ -798,6 +798,17 @@ mod tests {
     }
 
     #[test]
+    fn sensor_keys_out_of_range_are_refused_with_their_bounds() {
+        let e = Config::from_toml_str("[sim.sensor]\ngain_error = 1.5\n").unwrap_err().to_string();
+        assert!(e.contains("sim.sensor.gain_error") && e.contains("0.9"), "{e}");
+        let e =
+            Config::from_toml_str("[sim.sensor]\nstuck_channel = 64\n").unwrap_err().to_string();
+        assert!(e.contains("sim.sensor.stuck_channel") && e.contains("63"), "{e}");
+        let e = Config::from_toml_str("[sim.sensor]\nlag_ms = 3.0\n").unwrap_err().to_string();
+        assert!(e.contains("lag_ms"), "{e}");
+    }
+
+    #[test]
     fn the_events_file_sits_beside_the_time_series() {
         assert_eq!(events_path(Path::new("/d/x_timeseries.csv")), Path::new("/d/x_events.csv"));
         assert_eq!(events_path(Path::new("/d/walk.csv")), Path::new("/d/walk_events.csv"));

@@ -66,3 +66,20 @@ fn a_noisy_slice_of_the_real_trial_walks_through_the_processes_without_a_safe_ep
     assert!(t.fallback_fraction <= 0.05, "{t}");
     assert!(t.state_agreement >= 0.85, "{t}");
 }
+
+#[test]
+fn a_missing_trial_is_refused_before_anything_starts_naming_the_key() {
+    for bin in [ANKLED, SIM] {
+        let mut args = vec!["--trial", "/nonexistent/walk_timeseries.csv"];
+        if bin == ANKLED {
+            args.insert(0, "walk");
+        }
+        let o = std::process::Command::new(bin).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{bin}: {err}");
+        assert!(
+            err.contains("sim.trial.file") && err.contains("/nonexistent/walk_timeseries.csv"),
+            "{bin}: {err}"
+        );
+    }
+}
