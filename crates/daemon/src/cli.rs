@@ -258,7 +258,16 @@ pub fn walk(args: WalkArgs) -> Result<WalkSummary, CliError> {
     let trial = if cfg.sim.trial.file.is_empty() {
         None
     } else {
-        Some(crate::trial::Trial::load(Path::new(&cfg.sim.trial.file), &cfg.sim.trial.segment)?)
+        // A trial that does not load is a refused configuration (exit 2).
+        let refused = |e: anyhow::Error| ConfigError::Unusable {
+            key: "sim.trial",
+            value: format!("{:?}", cfg.sim.trial.file),
+            why: format!("{e:#}"),
+        };
+        let t = crate::trial::Trial::load(Path::new(&cfg.sim.trial.file), &cfg.sim.trial.segment)
+            .map_err(refused)?;
+        t.check_side(&cfg).map_err(refused)?;
+        Some(t)
     };
     let (ankled, sim) = WalkOptions::sibling_binaries().context("cannot locate the binaries")?;
     let tmp = PrivateTempDir::new("ankled-walk")?;

@@ -306,6 +306,21 @@ impl Trial {
         Ok(tr)
     }
 
+    /// Refuses a configuration whose `gait.prosthesis_side` is not this trial's (`--trial` sets
+    /// it; a config file naming the trial itself must say the same).
+    pub fn check_side(&self, cfg: &Config) -> anyhow::Result<()> {
+        if cfg.gait.prosthesis_side != self.prosthesis_side {
+            anyhow::bail!(
+                "config key `gait.prosthesis_side` = {:?} is not the trial's: {} has its prosthesis on the {} (the side with the CoP along the foot); set it to {:?} or use --trial",
+                cfg.gait.prosthesis_side,
+                self.path.display(),
+                self.prosthesis_side,
+                self.prosthesis_side
+            );
+        }
+        Ok(())
+    }
+
     /// First and last sample time of the segment, s.
     pub fn span_s(&self) -> (f64, f64) {
         (self.t[0], self.t[self.t.len() - 1])
@@ -396,6 +411,7 @@ impl TrialDrive {
     pub fn new(cfg: &Config) -> anyhow::Result<Self> {
         let s = &cfg.sim;
         let trial = Trial::load(Path::new(&s.trial.file), &s.trial.segment)?;
+        trial.check_side(cfg)?;
         let (t0, t1) = trial.span_s();
         if s.trial.start_s >= t1 {
             anyhow::bail!(
@@ -793,6 +809,13 @@ mod tests {
         );
         // "pre" is 60.0 s long, "post" 66.3 s (the source sidecar).
         assert!((pre.span_s().1 - 60.0).abs() < 0.05 && (post.span_s().1 - 66.3).abs() < 0.05);
+        // A config naming the trial must name its side too.
+        let c = Config::from_toml_str(&format!("[sim.trial]\nfile = {SHIPPED:?}\n")).unwrap();
+        let e = TrialDrive::new(&c).unwrap_err().to_string();
+        assert!(
+            e.contains("gait.prosthesis_side") && e.contains("\"right\"") && e.contains("left"),
+            "{e}"
+        );
         let e = Trial::load(Path::new(SHIPPED), "middle").unwrap_err().to_string();
         assert!(e.contains("sim.trial.segment") && e.contains("pre, post"), "{e}");
     }
