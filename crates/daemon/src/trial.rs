@@ -832,6 +832,30 @@ mod tests {
     }
 
     #[test]
+    fn the_simulator_plays_the_trial_to_its_end_with_its_joints_and_moment() {
+        // The last second of "pre" (it ends at 59.96 s) after 0.5 s standing: about 1460 steps.
+        let c = cfg("[sim]\nstand_s = 0.5\n[sim.trial]\nstart_s = 59.0\n");
+        let mut sim = crate::sim::Simulator::new(&c).unwrap();
+        let mut d = TrialDrive::new(&c).unwrap();
+        let mut k = 0u64;
+        while !sim.finished() && k < 10_000 {
+            k += 1;
+            let o = sim.step(k * 1_000_000);
+            let t_s = k as f64 * 1e-3;
+            let x = d.sample(t_s);
+            // (The simulator's clock sums its period; `k·1e-3` rounds differently: ≤ 1e-9.)
+            assert!((o.truth.ankle_angle_rad - x.ankle_rad).abs() < 1e-9, "step {k}");
+            let want = c.reference.torque_fraction * x.ankle_moment_nm;
+            assert!((o.truth.reference_torque_nm - want).abs() < 1e-9, "step {k}");
+            // The knee encoder's half quantum (π/16384 = 0.19 mrad) plus its noise (σ 0.02° =
+            // 0.35 mrad, seeded): within 2.5 mrad (6σ).
+            assert!((o.sensor.knee_angle_rad - x.knee_rad).abs() < 2.5e-3, "step {k}");
+        }
+        let end = d.trial.span_s().1;
+        assert_eq!(k, ((end - 59.0 + 0.5) * 1e3).floor() as u64 + 1, "{end}");
+    }
+
+    #[test]
     fn the_events_file_sits_beside_the_time_series() {
         assert_eq!(events_path(Path::new("/d/x_timeseries.csv")), Path::new("/d/x_events.csv"));
         assert_eq!(events_path(Path::new("/d/walk.csv")), Path::new("/d/walk_events.csv"));
