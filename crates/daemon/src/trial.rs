@@ -44,6 +44,9 @@
 //! sensor fault for the daemon's safety checks, which the fault tests cover). A stuck channel
 //! repeats its value from `stuck_from_s`. With every key 0 the channels carry the trial's
 //! force-plate signal and nothing else.
+//! The figures the project scores against (offset ±10 N, drift 5 N/min, gain ±20 %, σ 5 N, 1 N
+//! quantisation) and where real insoles' come from (Hurkmans et al. 2006 for the capacitive Pedar
+//! insole's gain error and drift): `knee_core::sensor_model::SensorFigures::SCORING`.
 //!
 //! # Truth
 //! The true gait state at `t` comes from the trial's events (the last event of each foot says

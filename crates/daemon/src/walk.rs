@@ -29,6 +29,11 @@
 //!   commands applied in the same period as their sample and those late past
 //!   `sim.apply_offset_us` (`TruthFrame::commands_applied_in_period`, `commands_late`), and the
 //!   daemon's missed samples (from its exit line).
+//! * **A recorded trial** (`--trial FILE`, `[sim.trial]`): the same figures, the truth coming from
+//!   the trial's events, plus `crate::trial::score`: each foot's heel strikes and toe-offs by the
+//!   reacting cycle against the trial's events within 40 ms, spurious ones, the fallback share and
+//!   the state agreement in the trial's walking window ([`trial_in_process`] is the same run in
+//!   one process).
 
 use crate::config::Config;
 use crate::histogram::{Summary, exact_summary};
