@@ -29,6 +29,11 @@
 //!   commands applied in the same period as their sample and those late past
 //!   `sim.apply_offset_us` (`TruthFrame::commands_applied_in_period`, `commands_late`), and the
 //!   daemon's missed samples (from its exit line).
+//! * **A recorded trial** (`--trial FILE`, `[sim.trial]`): the same figures, the truth coming from
+//!   the trial's events, plus `crate::trial::score`: each foot's heel strikes and toe-offs by the
+//!   reacting cycle against the trial's events within 40 ms, spurious ones, the fallback share and
+//!   the state agreement in the trial's walking window ([`trial_in_process`] is the same run in
+//!   one process).
 
 use crate::config::Config;
 use crate::histogram::{Summary, exact_summary};
@@ -144,6 +149,8 @@ pub struct WalkSummary {
     pub episode_faults: u32,
     pub degraded: u32,
     pub daemon_exit: Option<i32>,
+    /// A recorded trial's score against its own events (`crate::trial::score`).
+    pub trial: Option<crate::trial::TrialScore>,
 }
 
 /// Starts `bin` with stdin and stdout closed and stderr piped (the walk and the process tests).
@@ -573,8 +580,36 @@ impl fmt::Display for WalkSummary {
             mode_name(self.final_mode),
             self.daemon_exit.map_or("?".to_string(), |c| c.to_string()),
             self.lost_status
-        )
+        )?;
+        if let Some(t) = &self.trial {
+            write!(f, "\n{t}")?;
+        }
+        Ok(())
     }
+}
+
+/// Runs the trial through the simulator and a controller of the same configuration in one
+/// process (simulated time, deterministic), and scores it against the trial's events
+/// (`crate::trial::score`): the in-process figure of `ankled walk --trial`.
+pub fn trial_in_process(cfg: &Config) -> anyhow::Result<crate::trial::TrialScore> {
+    let mut ctl = crate::controller::Controller::new(cfg)?;
+    let mut sim = crate::sim::Simulator::new(cfg)?;
+    let trial = sim
+        .trial()
+        .map(|d| d.trial.clone())
+        .ok_or_else(|| anyhow::anyhow!("config key `sim.trial.file` is empty: no trial to run"))?;
+    let period = (1e9 / cfg.sim.rate_hz) as u64;
+    let (mut truth, mut status) = (vec![], vec![]);
+    let mut k = 0u64;
+    while !sim.finished() {
+        k += 1;
+        let out = sim.step(k * period);
+        let (cmd, st) = ctl.step(k * period, &out.sensor);
+        sim.command(&cmd);
+        truth.push(out.truth);
+        status.push(st);
+    }
+    Ok(crate::trial::score(&truth, &status, &trial, crate::trial::TrialClock::of(cfg)))
 }
 
 /// The first status frame at or after the last sensor frame, in the given mode (for fault tests).
