@@ -200,8 +200,12 @@ def test_state_timeline_of_a_state_machine_run() -> None:
     np.testing.assert_allclose(ticks, np.sort(run["events"]["stamp_s"]))
     few = plot.state_timeline(run, s["t"], events=["heel_strike"])
     assert len(few.lines) - 1 == run["events"]["event"].count("heel_strike")
+    # The run carries its own times (t_s), so they may be left out; a plain dict without them
+    # is refused.
+    own = plot.state_timeline(run)
+    np.testing.assert_array_equal(own.lines[0].get_xdata(), ax.lines[0].get_xdata())
     with pytest.raises(ValueError, match="give the times"):
-        plot.state_timeline(run)
+        plot.state_timeline({k: v for k, v in run.items() if k != "t_s"})
 
 
 def test_state_timeline_of_a_daemon_recording() -> None:
