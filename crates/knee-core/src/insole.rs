@@ -248,6 +248,55 @@ impl InsoleCalibration {
     pub fn gain_n_per_unit(&self) -> &Channels {
         &self.gain_n_per_unit
     }
+    /// This calibration with new offsets (raw units; the gains kept), e.g. from a
+    /// [`TareAccumulator`]. Refused when an offset is not finite.
+    pub fn with_offset(&self, offset: &Channels) -> Result<Self, CalibrationError> {
+        Self::new(offset, &self.gain_n_per_unit)
+    }
+}
+
+/// Averages unloaded insole frames into per-channel offsets: the tare at donning. The mean of
+/// each channel's raw reading over frames taken while the foot is off the ground,
+/// `o_i = (1/n) Σ_k r_i(k)`, is the reading of an unloaded cell, so with it as the offset an
+/// unloaded foot reads `f_i = g_i (r_i − o_i)` ≈ 0 on average (the noise stays, zero-mean).
+/// Fixed size (64 sums and a count): the 1 kHz loop feeds it without allocating.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TareAccumulator {
+    sum: Channels,
+    samples: u64,
+}
+
+impl Default for TareAccumulator {
+    fn default() -> Self {
+        Self { sum: [0.0; CHANNELS], samples: 0 }
+    }
+}
+
+impl TareAccumulator {
+    /// Adds one frame of raw readings; a frame with a non-finite reading is skipped (returns
+    /// false), so a dropped frame cannot poison the mean.
+    pub fn add(&mut self, raw: &Channels) -> bool {
+        if raw.iter().any(|r| !r.is_finite()) {
+            return false;
+        }
+        for (s, r) in self.sum.iter_mut().zip(raw.iter()) {
+            *s += r;
+        }
+        self.samples += 1;
+        true
+    }
+    /// Frames added.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+    /// The per-channel mean, raw units (`None` before the first frame).
+    pub fn mean(&self) -> Option<Channels> {
+        if self.samples == 0 {
+            return None;
+        }
+        let n = self.samples as f64;
+        Some(self.sum.map(|s| s / n))
+    }
 }
 
 /// Centre of pressure in the insole frame, m.
@@ -576,6 +625,35 @@ impl ContactDetector {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_tare_is_the_per_channel_mean_and_zeroes_an_unloaded_foot() {
+        let mut acc = TareAccumulator::default();
+        assert_eq!(acc.mean(), None);
+        // Channel i reads i/10 + 0.5 on the first frame and i/10 − 0.5 on the second: mean i/10.
+        let a: Channels = std::array::from_fn(|i| i as f64 / 10.0 + 0.5);
+        let b: Channels = std::array::from_fn(|i| i as f64 / 10.0 - 0.5);
+        assert!(acc.add(&a) && acc.add(&b));
+        let mut nan = a;
+        nan[7] = f64::NAN;
+        assert!(!acc.add(&nan), "a frame with a NaN is skipped");
+        assert_eq!(acc.samples(), 2);
+        let o = acc.mean().unwrap();
+        for (i, v) in o.iter().enumerate() {
+            assert!((v - i as f64 / 10.0).abs() < 1e-12, "channel {i}: {v}");
+        }
+        // Σ i/10 over 64 channels = 201.6 N unloaded before the tare, 0 after.
+        let before = Insole::default();
+        let mid: Channels = std::array::from_fn(|i| i as f64 / 10.0);
+        assert!((before.force_and_cop(&mid).unwrap().force_n - 201.6).abs() < 1e-9);
+        let cal = InsoleCalibration::default().with_offset(&o).unwrap();
+        let after = Insole::new(InsoleLayout::default(), cal);
+        assert!(after.force_and_cop(&mid).unwrap().force_n.abs() < 1e-9);
+        assert_eq!(cal.gain_n_per_unit(), &[1.0; CHANNELS]);
+        let mut bad = o;
+        bad[3] = f64::INFINITY;
+        assert!(matches!(cal.with_offset(&bad), Err(CalibrationError::BadOffset { index: 3, .. })));
+    }
 
     #[test]
     fn a_layout_in_millimetres_is_refused_with_the_hint() {

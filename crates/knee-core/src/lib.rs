@@ -41,7 +41,7 @@ pub mod state_machine;
 
 pub use insole::{
     CHANNELS, Channels, ContactDetector, ContactSettings, FootLoad, Insole, InsoleCalibration,
-    InsoleLayout,
+    InsoleLayout, TareAccumulator,
 };
 pub use knee::{Knee, KneeConfig, KneeConfigError, KneeTorque};
 pub use locks::{EtPawl, EtState, KneeLocks, LockState, Servo, WaRatchet, WaState};

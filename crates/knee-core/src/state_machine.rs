@@ -77,7 +77,7 @@
 
 use crate::insole::{
     CONTACT_DEBOUNCE_S, CONTACT_THRESHOLD_N, Channels, ContactDetector, ContactEdge, ContactError,
-    ContactSettings, Insole, SynthError,
+    ContactSettings, Insole, InsoleCalibration, SynthError,
 };
 use ankle_core::range::{Range, deg_to_rad};
 use serde::{Deserialize, Serialize};
@@ -648,6 +648,18 @@ impl GaitStateMachine {
         self.sound.detector.set_settings(tunables.contact)?;
         self.tunables = tunables;
         Ok(())
+    }
+
+    /// Installs a new calibration for the prosthesis insole (`prosthesis` true) or the sound
+    /// one, from the next step (the tare at donning); the contact state is kept.
+    pub fn set_calibration(&mut self, prosthesis: bool, calibration: InsoleCalibration) {
+        let foot = if prosthesis { &mut self.prosthesis } else { &mut self.sound };
+        foot.insole.calibration = calibration;
+    }
+
+    /// The calibration in use for the prosthesis insole (`prosthesis` true) or the sound one.
+    pub fn calibration(&self, prosthesis: bool) -> InsoleCalibration {
+        if prosthesis { self.prosthesis.insole.calibration } else { self.sound.insole.calibration }
     }
 
     /// The thresholds in use.
