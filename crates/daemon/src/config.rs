@@ -52,6 +52,10 @@ pub enum ConfigError {
     /// created, a group that does not exist), found before anything starts.
     #[error("config key `{key}` = {value} cannot be used: {why}")]
     Unusable { key: &'static str, value: String, why: String },
+    /// One entry of a per-channel array ([`CHANNEL_RULES`]) is outside its range, or the array
+    /// has the wrong length; `key` names the entry (`insole.prosthesis_offset_n[12]`).
+    #[error("config key `{key}` = {value} is out of range: {limit}")]
+    Channel { key: String, value: String, limit: String },
 }
 
 impl ConfigError {
@@ -89,6 +93,7 @@ pub struct Config {
     pub sim: Sim,
     pub control: ControlConfig,
     pub recorder: RecorderSection,
+    pub insole: InsoleSection,
     /// The merged TOML this configuration was parsed from (set by the constructors).
     #[serde(skip)]
     source_toml: String,
@@ -113,6 +118,7 @@ impl PartialEq for Config {
             sim,
             control,
             recorder,
+            insole,
             source_toml: _,
         } = self;
         *instance == o.instance
@@ -130,6 +136,7 @@ impl PartialEq for Config {
             && *sim == o.sim
             && *control == o.control
             && *recorder == o.recorder
+            && *insole == o.insole
     }
 }
 
@@ -183,6 +190,38 @@ impl RecorderSection {
     }
 }
 
+/// `[insole]`: the two pressure insoles' calibration and layout (knee-core
+/// [`knee_core::insole`]: channel force `f_i = g_i (r_i − o_i)`, vertical force `Σ f_i`, CoP the
+/// force-weighted centroid of the channel positions). Raw readings below their offset stay
+/// negative (no clipping): the gait machine's noise floor and range rules handle them.
+///
+/// An empty array means the default: offsets 0 N, gains 1, the 16 × 4 grid of
+/// [`knee_core::InsoleLayout::default`] — exactly the insoles the daemon used before this
+/// section existed. A non-empty array has one entry per channel (64), channel `i` of the frame's
+/// `insole_prosthesis_n` / `insole_sound_n`. `prosthesis_offset_n` and `sound_offset_n` are what
+/// `ankled ctl tare` measures and `ankled ctl save` writes.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct InsoleSection {
+    /// Per-channel offset of the prosthesis insole, N (the frame's channels are in N).
+    pub prosthesis_offset_n: Vec<f64>,
+    /// Per-channel gain of the prosthesis insole, N per N of raw reading (dimensionless).
+    pub prosthesis_gain: Vec<f64>,
+    /// Per-channel offset of the sound-side insole, N.
+    pub sound_offset_n: Vec<f64>,
+    /// Per-channel gain of the sound-side insole.
+    pub sound_gain: Vec<f64>,
+    /// Channel positions along the foot from the back of the heel, mm (both insoles).
+    pub x_mm: Vec<f64>,
+    /// Channel positions across the foot, positive to the foot's left, mm (both insoles).
+    pub y_mm: Vec<f64>,
+    /// `ankled ctl tare`: how long the loop collects unloaded (swing) frames, ms.
+    pub tare_window_ms: f64,
+    /// `ankled ctl tare`: the least unloaded time within the window for a tare, ms (fewer
+    /// unloaded frames: refused).
+    pub tare_min_unloaded_ms: f64,
+}
+
 /// Upper bound of `[safety] fade_out_ms`. `dist/systemd/ankled.service` sets `TimeoutStopSec=` above
 /// it (with room for the exit and the recorder's flush), so systemd never SIGKILLs a fade-out;
 /// `tests/systemd_unit.rs` checks the two together. Raise both or neither.
@@ -205,12 +244,21 @@ pub struct ControlConfig {
     /// A connection that sends no complete request (or does not read its reply) for this long
     /// is closed, ms (default 10 000).
     pub idle_timeout_ms: f64,
+    /// The fitted-values overlay `ankled ctl save` writes and `ankled run` loads over the
+    /// configuration file (`crate::fitting`); `{instance}` is replaced by `instance.name`;
+    /// `""` = none (`ctl save` is refused).
+    pub overlay_path: String,
 }
 
 impl ControlConfig {
     /// The socket path with `{instance}` substituted.
     pub fn socket_path_for(&self, instance: &str) -> std::path::PathBuf {
         self.socket_path.replace("{instance}", instance).into()
+    }
+    /// The overlay path with `{instance}` substituted (`None` when `overlay_path` is empty).
+    pub fn overlay_path_for(&self, instance: &str) -> Option<std::path::PathBuf> {
+        (!self.overlay_path.is_empty())
+            .then(|| self.overlay_path.replace("{instance}", instance).into())
     }
 }
 
@@ -284,6 +332,9 @@ pub struct Reference {
     pub gait: String,
     /// Fraction of the reference torque to deliver, (0, 1] (Flynn et al. §4.1 tested 0.7).
     pub torque_fraction: f64,
+    /// Torque ramp-in: the desired torque is scaled from 0 to 1 over this many prosthesis
+    /// strides after the start and after a fault clears (0 = off, full torque at once).
+    pub ramp_in_strides: f64,
 }
 
 /// `[maccepa]`: the series-elastic ankle actuator (Flynn et al. Eq. 1–3).
@@ -537,6 +588,9 @@ impl Config {
     /// ([`RULES`]), the rules between keys ([`CROSS_RULES`]), then the words, names and paths.
     pub fn validate(&self) -> Result<(), ConfigError> {
         for r in RULES {
+            r.check(self)?;
+        }
+        for r in CHANNEL_RULES {
             r.check(self)?;
         }
         for (_, rule) in CROSS_RULES {
@@ -877,6 +931,28 @@ pub static RULES: &[Rule] = &[
         Bounds::Daemon(Range::open_closed(0.0, 1.0)),
         reference.torque_fraction
     ),
+    // 0 = off; 20 strides (≈ 20 s of walking) is the longest a user waits for full torque.
+    rule!(
+        "reference.ramp_in_strides",
+        Unit::Same("strides"),
+        daemon(0.0, 20.0),
+        reference.ramp_in_strides
+    ),
+    // At least two strides of walking at the slowest accepted stride (user.stride_max_s 2.5 s
+    // would need 5 s; 0.5 s holds one swing of a 1 s stride); at most a minute.
+    rule!(
+        "insole.tare_window_ms",
+        Unit::Same("ms"),
+        daemon(500.0, 60_000.0),
+        insole.tare_window_ms
+    ),
+    // At least 50 ms (five samples of a 100 Hz insole); at most the window (cross rule).
+    rule!(
+        "insole.tare_min_unloaded_ms",
+        Unit::Same("ms"),
+        daemon(50.0, 60_000.0),
+        insole.tare_min_unloaded_ms
+    ),
     // ankle-core's plausibility ranges of a MACCEPA build (Flynn: A = 100, B = 70 mm inferred,
     // k = 130 kN/m; 40 mm is the pretension slider's travel); B < A is a cross rule, P ≤ A + B
     // is checked when the actuator is built.
@@ -1072,6 +1148,122 @@ pub static RULES: &[Rule] = &[
     rule!("sim.angle_noise_deg", Unit::Same("deg"), daemon(0.0, 10.0), sim.angle_noise_deg),
 ];
 
+/// One per-channel array of `[insole]`: the array companion of [`RULES`] (same unit and range
+/// types, same message), checked entry by entry. Empty = the default; otherwise exactly
+/// [`knee_core::CHANNELS`] entries.
+#[derive(Debug, Clone, Copy)]
+pub struct ChannelRule {
+    /// Dotted key of the array.
+    pub key: &'static str,
+    /// The unit the file gives each entry in.
+    pub unit: Unit,
+    /// Accepted values of each entry (SI for [`Bounds::Core`], as in [`Rule`]).
+    pub bounds: Bounds,
+    /// Reads the array.
+    pub get: fn(&Config) -> &[f64],
+}
+
+impl ChannelRule {
+    fn as_rule(&self) -> Rule {
+        Rule {
+            key: self.key,
+            unit: self.unit,
+            bounds: self.bounds,
+            get: |_| 0.0,
+            set: |_, _| {},
+            applies: always,
+        }
+    }
+    /// Whether `v` is an accepted entry.
+    pub fn accepts(&self, v: f64) -> bool {
+        self.as_rule().accepts(v)
+    }
+    /// The limit text of one entry, e.g. `must be in [-50, 50] N`.
+    pub fn limit(&self) -> String {
+        self.as_rule().limit()
+    }
+    /// The array in `cfg` checked: its length, then each entry (the first bad one is named).
+    pub fn check(&self, cfg: &Config) -> Result<(), ConfigError> {
+        let a = (self.get)(cfg);
+        if !a.is_empty() && a.len() != knee_core::CHANNELS {
+            return Err(ConfigError::Channel {
+                key: self.key.to_string(),
+                value: format!("an array of {} entries", a.len()),
+                limit: format!(
+                    "must be empty (the default) or hold {} entries, one per channel",
+                    knee_core::CHANNELS
+                ),
+            });
+        }
+        let r = self.as_rule();
+        for (i, &v) in a.iter().enumerate() {
+            if !r.accepts(v) {
+                return Err(ConfigError::Channel {
+                    key: format!("{}[{i}]", self.key),
+                    value: shown(v),
+                    limit: r.limit(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The sensor positions' bound, m: knee-core's (a position beyond it is a unit mistake).
+const INSOLE_POSITION_M: Range = Range::closed(
+    -knee_core::insole::INSOLE_COORDINATE_MAX_M,
+    knee_core::insole::INSOLE_COORDINATE_MAX_M,
+);
+
+/// Every per-channel array. The offset bound: one cell of a 64-cell insole reads its share of
+/// the load (≈ 1/16 of the body weight under a heel row); an unloaded cell reading beyond ±50 N
+/// (2.5 × the safety check's 20 N negative allowance) is a failed cell, not an offset to tare
+/// away. The gain bound: ±20 % is the wear of a real insole (the sensor models' gain error);
+/// 0.2–5 leaves room for a cell read in other units, and 0 would switch a cell off.
+pub static CHANNEL_RULES: &[ChannelRule] = &[
+    ChannelRule {
+        key: "insole.prosthesis_offset_n",
+        unit: N,
+        bounds: daemon(-50.0, 50.0),
+        get: |c| &c.insole.prosthesis_offset_n,
+    },
+    ChannelRule {
+        key: "insole.prosthesis_gain",
+        unit: NONE,
+        bounds: daemon(0.2, 5.0),
+        get: |c| &c.insole.prosthesis_gain,
+    },
+    ChannelRule {
+        key: "insole.sound_offset_n",
+        unit: N,
+        bounds: daemon(-50.0, 50.0),
+        get: |c| &c.insole.sound_offset_n,
+    },
+    ChannelRule {
+        key: "insole.sound_gain",
+        unit: NONE,
+        bounds: daemon(0.2, 5.0),
+        get: |c| &c.insole.sound_gain,
+    },
+    ChannelRule {
+        key: "insole.x_mm",
+        unit: Unit::Mm,
+        bounds: Bounds::Core(INSOLE_POSITION_M),
+        get: |c| &c.insole.x_mm,
+    },
+    ChannelRule {
+        key: "insole.y_mm",
+        unit: Unit::Mm,
+        bounds: Bounds::Core(INSOLE_POSITION_M),
+        get: |c| &c.insole.y_mm,
+    },
+];
+
+/// The rule of a per-channel array's key.
+pub fn channel_rule(key: &str) -> Option<&'static ChannelRule> {
+    CHANNEL_RULES.iter().find(|r| r.key == key)
+}
+
 /// Standard gravity, m/s² (the user's weight for [`CROSS_RULES`]).
 const G_M_S2: f64 = 9.81;
 
@@ -1188,6 +1380,34 @@ pub static CROSS_RULES: &[(&str, CrossRule)] = &[
                      {edge_deg} deg is {} N·m; must be at most {PARALLEL_SPRING_TORQUE_FACTOR} × \
                      limits.torque_max_nm = {limit} N·m",
                     range::Num(most)
+                ),
+            })
+        }
+    }),
+    ("a tare needs no more unloaded time than its window holds", |c| {
+        let i = &c.insole;
+        if i.tare_min_unloaded_ms <= i.tare_window_ms {
+            Ok(())
+        } else {
+            bound(
+                "insole.tare_min_unloaded_ms",
+                i.tare_min_unloaded_ms,
+                format!("must be at most insole.tare_window_ms = {} ms", i.tare_window_ms),
+            )
+        }
+    }),
+    ("the insole layout gives both coordinates or neither", |c| {
+        let i = &c.insole;
+        if i.x_mm.is_empty() == i.y_mm.is_empty() {
+            Ok(())
+        } else {
+            Err(ConfigError::Channel {
+                key: "insole.y_mm".into(),
+                value: format!("an array of {} entries", i.y_mm.len()),
+                limit: format!(
+                    "insole.x_mm and insole.y_mm are both empty (the default grid) or both set; \
+                     insole.x_mm has {} entries",
+                    i.x_mm.len()
                 ),
             })
         }

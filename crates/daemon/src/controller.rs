@@ -13,8 +13,8 @@
 //!    `T̂ ← T̂ + g (T_meas − T̂)` when `T_meas` is within `[stride_min_s, stride_max_s]`. Past
 //!    `stride_max_s` without a heel strike the user has stopped: phase 0 (heel-strike torque ≈ 0).
 //! 4. **desired torque**: `τ_d = s · f · τ_ref(φ_g)` with `τ_ref` the reference gait scaled to the
-//!    user's mass (N·m), `f` the configured fraction, `s` the fade factor (1, or falling to 0
-//!    after SIGTERM). The actuator supplies `τ_a = τ_d − τ_ET − τ_p`, where `τ_ET` is the ET
+//!    user's mass (N·m), `f` the configured fraction, `s = s_fade · r` the torque scale: the fade
+//!    factor `s_fade` (1, or falling to 0 after SIGTERM) times the **ramp-in** `r` (below). The actuator supplies `τ_a = τ_d − τ_ET − τ_p`, where `τ_ET` is the ET
 //!    cable's ankle torque (knee-core [`EtCable::state`], from the measured lock state and the
 //!    angles at engagement; ≤ 0) and `τ_p = −Σᵢ₌₀ⁿ kᵢ θⁱ` a parallel spring's (Realmuto Eq. 4,
 //!    ankle-core [`ParallelSpring::torque_nm`]) where configured. `|τ_a|` is limited to `limits.torque_max_nm`.
@@ -33,6 +33,19 @@
 //!    stride's commands with, as stages 4–5's clips are ankle-core's [`LeverLimits::shape`].
 //! 8. **safety** ([`crate::safety::Supervisor::latch`]): latched faults replace the command by the
 //!    safe state (motor held, locks safe).
+//!
+//! # Torque ramp-in
+//! After the start and after a fault clears (every cycle in STARTING or SAFE restarts it), the
+//! ramp factor is `r = min(1, (k + φ_g) / N)` in the `k`-th prosthesis stride since then (`k = 0`
+//! from the first heel strike the machine accepts, so `r = 0` until that heel strike), with
+//! `N = reference.ramp_in_strides` (live-tunable); `N = 0` is `r = 1` (off, the default). `r` rises
+//! continuously through each stride and reaches 1 at the end of the `N`-th; the status frame's
+//! `torque_scale` carries `s_fade · r`, `ankled ctl status` shows `r` as `torque_ramp`.
+//!
+//! # Tare
+//! `ankled ctl tare` runs here, on the frames the controller steps on: [`crate::fitting`] (the
+//! window, the unloaded-frame rule, the refusals) with knee-core's fixed-size
+//! [`knee_core::TareAccumulator`]; the new offsets go into the gait machine at the window's end.
 //!
 //! The measured torque in the status is the load-cell force times the MACCEPA's torque per unit
 //! spring force at the measured deflection: `τ_m = F · T(α_m, P)/F_k(α_m, P)`, with
@@ -220,6 +233,36 @@ struct Params {
     /// Reference scaling by a live `user.mass_kg`: `m_now / m_config` (1 until tuned).
     mass_ratio: f64,
     mass_config_kg: f64,
+    /// `reference.ramp_in_strides` (module docs: torque ramp-in); 0 = off.
+    ramp_strides: f64,
+    /// The tare's bounds in cycles, and the unloaded limit's source.
+    tare_window_cycles: u64,
+    tare_min_cycles: u64,
+}
+
+/// The ramp-in factor `r = min(1, (k + φ) / N)` of the `k`-th stride since the ramp began
+/// (`strides` heel strikes since then: `k = strides − 1`), at phase `φ` (module docs). `N = 0` is
+/// off (1); before the first heel strike (`strides = 0`) or without a phase it is 0.
+pub fn ramp_factor(n_strides: f64, strides: u64, phase: Option<f64>) -> f64 {
+    if !(n_strides > 0.0) {
+        return 1.0;
+    }
+    match phase {
+        Some(ph) if strides > 0 => (((strides - 1) as f64 + ph) / n_strides).clamp(0.0, 1.0),
+        _ => 0.0,
+    }
+}
+
+/// One tare in progress (module docs of [`crate::fitting`]); fixed size.
+#[derive(Debug, Clone, Copy)]
+struct TareRun {
+    id: u64,
+    foot: crate::fitting::Foot,
+    acc: knee_core::TareAccumulator,
+    cycles_left: u64,
+    min_samples: u64,
+    loaded_sum_n: f64,
+    loaded_samples: u64,
 }
 
 /// The controller (module docs).
@@ -245,6 +288,14 @@ pub struct Controller {
     channels_s: Channels,
     /// Each tunable's value in force, in its configuration unit (`crate::tunables`).
     tuned: [f64; crate::tunables::COUNT],
+    /// Heel strikes counted when the ramp-in (re)started.
+    ramp_origin: u64,
+    /// The ramp factor of the last step.
+    ramp: f64,
+    tare: Option<TareRun>,
+    /// The id of the newest tare request taken, and a finished tare's outcome to publish.
+    tare_seen: u64,
+    tare_done: Option<(u64, crate::fitting::TareOutcome)>,
 }
 
 /// Why the controller refused a tunable (all `Copy`: built on the control thread).
@@ -270,7 +321,7 @@ impl Controller {
             })?;
         let actuator = maccepa_from(cfg)?;
         let et = et_cable_from(cfg)?;
-        let gait = GaitStateMachine::new(gait_config_from(cfg))
+        let gait = GaitStateMachine::new(crate::si::gait_config_with_insoles(cfg)?)
             .map_err(|e| BuildError::GaitMachine(e.to_string()))?;
         let parallel = if cfg.parallel_spring.enabled {
             Some(
@@ -295,6 +346,11 @@ impl Controller {
                 parallel,
                 mass_ratio: 1.0,
                 mass_config_kg: cfg.user.mass_kg,
+                ramp_strides: cfg.reference.ramp_in_strides,
+                tare_window_cycles: (cfg.insole.tare_window_ms * 1e-3 * cfg.loop_.rate_hz).round()
+                    as u64,
+                tare_min_cycles: (cfg.insole.tare_min_unloaded_ms * 1e-3 * cfg.loop_.rate_hz)
+                    .round() as u64,
             },
             reference,
             actuator,
@@ -318,6 +374,11 @@ impl Controller {
             channels_p: [0.0; knee_core::CHANNELS],
             channels_s: [0.0; knee_core::CHANNELS],
             tuned: crate::tunables::ALL.map(|t| t.get(cfg)),
+            ramp_origin: 0,
+            ramp: ramp_factor(cfg.reference.ramp_in_strides, 0, None),
+            tare: None,
+            tare_seen: 0,
+            tare_done: None,
         })
     }
 
@@ -349,6 +410,7 @@ impl Controller {
             T::PidKd => self.pid.kd = value,
             T::TorqueFraction => self.p.torque_fraction = value,
             T::MassKg => self.p.mass_ratio = value / self.p.mass_config_kg,
+            T::RampInStrides => self.p.ramp_strides = value,
             T::PretensionMm => {
                 self.actuator = self
                     .actuator
@@ -433,6 +495,9 @@ impl Controller {
             };
             let out =
                 self.gait.step(t_s, &GaitInputs { left, right, knee_angle_rad: s.knee_angle_rad });
+            if self.tare.is_some() {
+                self.feed_tare(&out);
+            }
             // A heel strike counts only where the machine took it as one (SW → ES or MS); a
             // contact edge in its fallback (e.g. standing up) is not a stride boundary.
             let hs = out.events.contains(knee_core::Events::HEEL_STRIKE)
@@ -448,8 +513,13 @@ impl Controller {
         }
         let phase = if state == GaitState::Fallback { None } else { self.phase.phase(t_s) };
 
-        // 4. desired torque and the actuator's share
-        let scale = self.torque_scale(t_ns);
+        // 4. desired torque and the actuator's share (the fade and the ramp-in)
+        self.ramp = ramp_factor(
+            self.p.ramp_strides,
+            self.phase.strikes().saturating_sub(self.ramp_origin),
+            phase,
+        );
+        let scale = self.torque_scale(t_ns) * self.ramp;
         let tau_d = match phase {
             Some(ph) => {
                 scale
@@ -521,6 +591,11 @@ impl Controller {
         if m == mode::STOPPED {
             self.finished = true;
         }
+        if m != mode::RUNNING && m != mode::FADE_OUT {
+            // Starting or safe: the ramp-in starts again from the next heel strike.
+            self.ramp_origin = self.phase.strikes();
+        }
+        self.tick_tare();
 
         let cmd = CommandFrame {
             mode: m,
@@ -556,6 +631,131 @@ impl Controller {
             ..StatusFrame::default()
         };
         (cmd, status)
+    }
+
+    /// The loop's fitting hand-off, once a cycle after [`Self::step`] (`crate::fitting`): takes a
+    /// new tare request, publishes a finished tare's outcome and the ramp factor. No allocation,
+    /// no lock: atomics only.
+    pub fn service_fitting(&mut self, sh: &crate::fitting::FittingShared) {
+        sh.ramp_bits.store(self.ramp.to_bits(), std::sync::atomic::Ordering::Relaxed);
+        if let Some((id, o)) = self.tare_done.take() {
+            sh.publish(id, &o);
+        }
+        if let Some(r) = sh.pending(self.tare_seen) {
+            self.tare_seen = r.id;
+            self.start_tare(r.id, r.foot, r.window_cycles, r.min_cycles);
+        }
+    }
+
+    /// Starts tare `id` of `foot` over `window_cycles` cycles, needing `min_cycles` unloaded
+    /// frames (0 = the configuration's `insole.tare_*`). Replaces a tare in progress.
+    pub fn start_tare(
+        &mut self,
+        id: u64,
+        foot: crate::fitting::Foot,
+        window_cycles: u64,
+        min_cycles: u64,
+    ) {
+        let w = if window_cycles == 0 { self.p.tare_window_cycles } else { window_cycles };
+        let m = if min_cycles == 0 { self.p.tare_min_cycles } else { min_cycles };
+        self.tare = Some(TareRun {
+            id,
+            foot,
+            acc: knee_core::TareAccumulator::default(),
+            cycles_left: w.max(1),
+            min_samples: m.max(1),
+            loaded_sum_n: 0.0,
+            loaded_samples: 0,
+        });
+    }
+
+    /// A finished tare's outcome not yet handed to [`Self::service_fitting`] (for tests and
+    /// replays: taking it here means the loop will not publish it).
+    pub fn take_tare_outcome(&mut self) -> Option<(u64, crate::fitting::TareOutcome)> {
+        self.tare_done.take()
+    }
+
+    /// The ramp-in factor of the last step (module docs).
+    pub fn ramp(&self) -> f64 {
+        self.ramp
+    }
+
+    /// The insole calibration in force for the prosthesis (`true`) or the sound foot.
+    pub fn insole_calibration(&self, prosthesis: bool) -> knee_core::InsoleCalibration {
+        self.gait.calibration(prosthesis)
+    }
+
+    /// Adds this step's frame of the tared foot when it is unloaded (`crate::fitting`).
+    fn feed_tare(&mut self, out: &knee_core::Output) {
+        let off_n = self.gait.tunables().contact.off_n;
+        let Some(t) = self.tare.as_mut() else { return };
+        let (reading, raw) = match t.foot {
+            crate::fitting::Foot::Prosthesis => (&out.prosthesis, &self.channels_p),
+            crate::fitting::Foot::Sound => (&out.sound, &self.channels_s),
+        };
+        if !reading.valid {
+            return;
+        }
+        if !reading.contact && reading.force_n < off_n {
+            t.acc.add(raw);
+        } else {
+            t.loaded_sum_n += reading.force_n;
+            t.loaded_samples += 1;
+        }
+    }
+
+    /// Counts the tare's window down and, at its end, decides (`crate::fitting` module docs).
+    fn tick_tare(&mut self) {
+        use crate::fitting::{Foot, TareOutcome};
+        let Some(t) = self.tare.as_mut() else { return };
+        t.cycles_left -= 1;
+        if t.cycles_left > 0 {
+            return;
+        }
+        let t = *t;
+        self.tare = None;
+        let prosthesis = t.foot == Foot::Prosthesis;
+        let limit_n = self.gait.tunables().contact.off_n;
+        let samples = t.acc.samples();
+        let outcome = match t.acc.mean() {
+            Some(mean) if samples >= t.min_samples => {
+                let rule = crate::config::channel_rule(t.foot.offset_key());
+                let bad =
+                    mean.iter().enumerate().find(|&(_, &v)| rule.is_some_and(|r| !r.accepts(v)));
+                let old = self.gait.calibration(prosthesis);
+                match (bad, old.with_offset(&mean)) {
+                    (Some((channel, &value)), _) => TareOutcome::BadOffset { channel, value },
+                    (None, Err(_)) => TareOutcome::BadOffset { channel: 0, value: f64::NAN },
+                    (None, Ok(cal)) => {
+                        let before: f64 = mean
+                            .iter()
+                            .zip(old.offset().iter().zip(old.gain_n_per_unit().iter()))
+                            .map(|(m, (o, g))| g * (m - o))
+                            .sum();
+                        self.gait.set_calibration(prosthesis, cal);
+                        TareOutcome::Done { offsets: mean, samples, unloaded_before_n: before }
+                    }
+                }
+            }
+            _ => {
+                let loaded_n = if t.loaded_samples > 0 {
+                    t.loaded_sum_n / t.loaded_samples as f64
+                } else {
+                    f64::NAN
+                };
+                if loaded_n >= limit_n {
+                    TareOutcome::Loaded {
+                        force_n: loaded_n,
+                        limit_n,
+                        samples,
+                        needed: t.min_samples,
+                    }
+                } else {
+                    TareOutcome::NoSwing { samples, needed: t.min_samples }
+                }
+            }
+        };
+        self.tare_done = Some((t.id, outcome));
     }
 
     /// The ET cable's ankle torque (≤ 0) from the measured lock state.

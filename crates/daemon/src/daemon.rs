@@ -388,6 +388,7 @@ fn control_thread(
             }
         }
         let (cmd, mut st) = ctl.step(wake, &sensor);
+        ctl.service_fitting(&sh.fitting);
         st.wake_lateness_ns = late;
         st.compute_ns = last_compute;
         st.overruns = overruns;

@@ -21,6 +21,7 @@ pub mod config;
 pub mod control;
 pub mod controller;
 pub mod daemon;
+pub mod fitting;
 pub mod histogram;
 pub mod hook;
 pub mod journal;

@@ -100,6 +100,8 @@ pub struct LoopShared {
     pub mode_changes_lost: AtomicU64,
     /// Of `recorder_dropped`, the records lost to write errors (a full disk), not to a full ring.
     pub recorder_dropped_io: AtomicU64,
+    /// The tare's request and outcome, the torque ramp-in factor ([`crate::fitting`]).
+    pub fitting: crate::fitting::FittingShared,
 }
 
 /// One reading of the loop's figures (each field read once, relaxed: a snapshot of recent

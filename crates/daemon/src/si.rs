@@ -12,7 +12,9 @@ use ankle_core::maccepa::{Maccepa, MaccepaAt, MaccepaParams};
 use ankle_core::motor::Drive;
 pub use ankle_core::range::{deg_to_rad, mm_to_m, ms_to_s};
 use knee_core::springs::EtCable;
-use knee_core::{ContactSettings, GaitConfig, Side, Tunables};
+use knee_core::{
+    ContactSettings, GaitConfig, Insole, InsoleCalibration, InsoleLayout, Side, Tunables,
+};
 
 /// Why a controller could not be built from a configuration.
 #[derive(Debug, thiserror::Error)]
@@ -31,6 +33,8 @@ pub enum BuildError {
     ParallelSpring(String),
     #[error("config section `[motor]`: {0}")]
     Motor(String),
+    #[error("config section `[insole]`: {0}")]
+    Insole(String),
 }
 
 /// Loads a reference stride by name (`winter1991`, `winter2009`) or CSV path.
@@ -123,4 +127,40 @@ pub fn gait_config_from(cfg: &Config) -> GaitConfig {
         },
         ..GaitConfig::default()
     }
+}
+
+/// The prosthesis and the sound-side insole of `[insole]`: the layout (mm → m) shared by both,
+/// each with its calibration. Empty arrays are knee-core's defaults (offset 0, gain 1, the
+/// 16 × 4 grid), so a configuration without the section reads exactly as before it existed.
+pub fn insoles_from(cfg: &Config) -> Result<(Insole, Insole), BuildError> {
+    let i = &cfg.insole;
+    let layout = if i.x_mm.is_empty() && i.y_mm.is_empty() {
+        InsoleLayout::default()
+    } else {
+        let x: Vec<f64> = i.x_mm.iter().map(|&v| mm_to_m(v)).collect();
+        let y: Vec<f64> = i.y_mm.iter().map(|&v| mm_to_m(v)).collect();
+        InsoleLayout::new(&x, &y).map_err(|e| BuildError::Insole(e.to_string()))?
+    };
+    let cal = |offset: &[f64], gain: &[f64], side: &str| {
+        let d = InsoleCalibration::default();
+        let o = if offset.is_empty() { d.offset().as_slice() } else { offset };
+        let g = if gain.is_empty() { d.gain_n_per_unit().as_slice() } else { gain };
+        InsoleCalibration::new(o, g).map_err(|e| BuildError::Insole(format!("{side}: {e}")))
+    };
+    let p = cal(&i.prosthesis_offset_n, &i.prosthesis_gain, "prosthesis")?;
+    let s = cal(&i.sound_offset_n, &i.sound_gain, "sound")?;
+    Ok((Insole::new(layout, p), Insole::new(layout, s)))
+}
+
+/// [`gait_config_from`] with the insoles of `[insole]` ([`insoles_from`]) on their sides.
+pub fn gait_config_with_insoles(cfg: &Config) -> Result<GaitConfig, BuildError> {
+    let mut g = gait_config_from(cfg);
+    let (p, s) = insoles_from(cfg)?;
+    let (left, right) = match g.prosthesis_side {
+        Side::Left => (p, s),
+        Side::Right => (s, p),
+    };
+    g.left_insole = left;
+    g.right_insole = right;
+    Ok(g)
 }

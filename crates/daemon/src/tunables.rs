@@ -22,6 +22,7 @@
 //! | `reference.torque_fraction` | – | `f` in `τ_d = s · f · τ_ref(φ)` (stage 4) |
 //! | `user.mass_kg` | kg | reference scaling: `τ_ref` scales linearly with body mass (the stride's torque is per kg × mass) |
 //! | `maccepa.pretension_mm` | mm | pretension set-point P (stage 5 inverse and the pretension motor command) |
+//! | `reference.ramp_in_strides` | strides | torque ramp-in length N (stage 4's ramp factor; 0 = off) |
 //!
 //! Limits are the configuration's own: each tunable's range and unit are its entry in
 //! [`crate::config::RULES`] (for the gait thresholds, knee-core's own ranges), then the rules
@@ -53,10 +54,11 @@ pub enum Tunable {
     TorqueFraction = 9,
     MassKg = 10,
     PretensionMm = 11,
+    RampInStrides = 12,
 }
 
 /// Number of tunables.
-pub const COUNT: usize = 12;
+pub const COUNT: usize = 13;
 
 /// Every tunable, in index order.
 pub const ALL: [Tunable; COUNT] = [
@@ -72,6 +74,7 @@ pub const ALL: [Tunable; COUNT] = [
     Tunable::TorqueFraction,
     Tunable::MassKg,
     Tunable::PretensionMm,
+    Tunable::RampInStrides,
 ];
 
 impl Tunable {
@@ -90,6 +93,7 @@ impl Tunable {
             Tunable::TorqueFraction => "reference.torque_fraction",
             Tunable::MassKg => "user.mass_kg",
             Tunable::PretensionMm => "maccepa.pretension_mm",
+            Tunable::RampInStrides => "reference.ramp_in_strides",
         }
     }
     /// The unit of the value (the configuration's, from its rule; `""` = dimensionless).
