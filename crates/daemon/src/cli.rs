@@ -132,11 +132,33 @@ pub fn derive_config(text: Option<&str>, overrides: &[Override]) -> Result<Confi
 
 /// [`derive_config`] of the file `path` (read once; `None` = the embedded default); every error
 /// names the file.
+///
+/// When the result names an overlay (`control.overlay_path`) that exists, the overlay is merged
+/// over the file and the overrides applied again (`crate::fitting`: default < file < overlay <
+/// command line); an error in the overlay names the overlay.
 pub fn load_config(path: Option<&Path>, overrides: &[Override]) -> Result<Config, ConfigError> {
-    match path {
-        Some(p) => derive_config(Some(&config::read_text(p)?), overrides).map_err(|e| e.in_file(p)),
-        None => derive_config(None, overrides),
+    let text = path.map(config::read_text).transpose()?;
+    let in_file = |e: ConfigError| match path {
+        Some(p) => e.in_file(p),
+        None => e,
+    };
+    let cfg = derive_config(text.as_deref(), overrides).map_err(in_file)?;
+    let Some(op) = cfg.control.overlay_path_for(&cfg.instance.name) else { return Ok(cfg) };
+    if !op.exists() {
+        return Ok(cfg);
     }
+    let over = config::read_text(&op)?;
+    let mut t = match text.as_deref() {
+        Some(text) => config::parse_table(text).map_err(in_file)?,
+        None => toml::Table::new(),
+    };
+    let n = crate::fitting::overlay_over(&mut t, &over).map_err(|e| e.in_file(&op))?;
+    for o in overrides {
+        o.apply(&mut t)?;
+    }
+    let cfg = Config::from_table(t).map_err(|e| e.in_file(&op))?;
+    eprintln!("ankled: {n} fitted values from the overlay {} over the configuration", op.display());
+    Ok(cfg)
 }
 
 /// `ankled run`'s options.

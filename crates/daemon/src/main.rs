@@ -6,6 +6,7 @@
 //! ankled check-config FILE                                         # validate, print nothing else
 //! ankled print-default-config                                      # the embedded default TOML
 //! ankled ctl [--socket PATH] [--json] get [KEY] | set KEY VALUE | status | record start|stop
+//!            | tare [--foot prosthesis|sound] | save
 //! ```
 //! Exit codes: 0 success, 2 bad configuration (nothing started), 1 any other failure.
 
@@ -15,7 +16,7 @@
 
 use ankled::cli::{self, CliError, RunArgs, WalkArgs};
 use ankled::config::DEFAULT_TOML;
-use ankled::control::protocol::{RecordAction, Request, SetValue};
+use ankled::control::protocol::{RecordAction, Request, SetValue, TareFoot};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -116,6 +117,15 @@ enum CtlOp {
         #[arg(value_parser = ["start", "stop"])]
         action: String,
     },
+    /// Tare an insole: the loop averages its channels over the unloaded (swing) frames of
+    /// `insole.tare_window_ms` and installs them as offsets; refused while the foot is loaded.
+    Tare {
+        #[arg(long, default_value = "prosthesis", value_parser = ["prosthesis", "sound"])]
+        foot: String,
+    },
+    /// Write the live-tuned values (tunables, tare offsets) to `control.overlay_path`
+    /// atomically; `ankled run` loads them over the configuration file on start.
+    Save,
 }
 
 #[derive(Debug, Subcommand)]
@@ -247,5 +257,9 @@ fn ctl_request(op: CtlOp) -> Request {
         CtlOp::Record { action } => Request::Record {
             action: if action == "start" { RecordAction::Start } else { RecordAction::Stop },
         },
+        CtlOp::Tare { foot } => Request::Tare {
+            foot: if foot == "sound" { TareFoot::Sound } else { TareFoot::Prosthesis },
+        },
+        CtlOp::Save => Request::Save,
     }
 }

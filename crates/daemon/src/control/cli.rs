@@ -61,14 +61,30 @@ pub fn human(r: &Reply) -> String {
             if *recording { "on" } else { "off" },
             if *changed { "" } else { " (unchanged)" }
         ),
+        Reply::Tare { foot, offsets_n, unloaded_samples, unloaded_before_n, .. } => {
+            let n = offsets_n.len().max(1) as f64;
+            let mean = offsets_n.iter().sum::<f64>() / n;
+            let lo = offsets_n.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = offsets_n.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            format!(
+                "tared the {} insole over {unloaded_samples} unloaded frames: offsets mean \
+                 {mean:.3} N (min {lo:.3}, max {hi:.3}); the unloaded foot read \
+                 {unloaded_before_n:.2} N before",
+                if *foot == super::protocol::TareFoot::Sound { "sound" } else { "prosthesis" }
+            )
+        }
+        Reply::Saved { overlay, keys, .. } => {
+            format!("saved {} fitted values to {overlay}", keys.len())
+        }
         Reply::Status { status: s, .. } => format!(
-            "mode {}  gait {}  cycles {}  heel strikes {}\nlateness p99 {:.1} µs  max {:.1} µs  \
+            "mode {}  gait {}  cycles {}  heel strikes {}  torque ramp-in {:.2}\nlateness p99 {:.1} µs  max {:.1} µs  \
              overruns {}\nsample → command published p50 {:.1} µs  p99 {:.1} µs  missed samples {}\n\
              recording {}  recorder drops {}\nlatched faults: {}",
             s.mode,
             s.gait_state,
             s.cycles,
             s.heel_strikes,
+            s.torque_ramp,
             s.lateness_p99_us,
             s.lateness_max_us,
             s.overruns,

@@ -3,7 +3,10 @@
 //! recording switch. No socket here (the server feeds it; tests call it directly).
 
 use super::peer::PeerCred;
-use super::protocol::{ErrorKind, RecordAction, Reply, Request, StatusReply, True, TunableInfo};
+use super::protocol::{
+    ErrorKind, RecordAction, Reply, Request, StatusReply, TareFoot, True, TunableInfo,
+};
+use crate::fitting::{self, Foot, TareOutcome, TareRequest};
 use crate::config::Config;
 use crate::journal::RateLimit;
 use crate::loop_shared::{LoopShared, Snapshot};
@@ -33,6 +36,7 @@ struct Inner {
     /// The configuration in force (every applied change included).
     cfg: Config,
     next_id: u64,
+    next_tare_id: u64,
 }
 
 impl Handler {
@@ -41,7 +45,7 @@ impl Handler {
     pub fn new(cfg: Config, shared: Arc<LoopShared>, tx: Producer<TunableUpdate>) -> Self {
         Self {
             shared,
-            inner: tokio::sync::Mutex::new(Inner { tx, cfg, next_id: 1 }),
+            inner: tokio::sync::Mutex::new(Inner { tx, cfg, next_id: 1, next_tare_id: 1 }),
             log: std::sync::Mutex::new(RateLimit::per_second()),
         }
     }
@@ -90,7 +94,36 @@ impl Handler {
                 }
                 Err(msg) => Reply::error(ErrorKind::Invalid, msg),
             },
-            Request::Status => status_reply(&self.shared.snapshot()),
+            Request::Status => {
+                let mut r = status_reply(&self.shared.snapshot());
+                if let Reply::Status { status, .. } = &mut r {
+                    status.torque_ramp = self.shared.fitting.ramp();
+                }
+                r
+            }
+            Request::Tare { foot } => {
+                let r = self.tare(foot).await;
+                if let Reply::Tare { unloaded_samples, unloaded_before_n, .. } = &r {
+                    self.log(format!(
+                        "ankled: control: tare of the {} insole over {unloaded_samples} unloaded \
+                         frames (it read {unloaded_before_n:.1} N unloaded before), by {}",
+                        foot_of(foot).name(),
+                        by(peer)
+                    ));
+                }
+                r
+            }
+            Request::Save => {
+                let r = self.save(peer).await;
+                if let Reply::Saved { overlay, keys, .. } = &r {
+                    self.log(format!(
+                        "ankled: control: saved {} fitted values to {overlay}, by {}",
+                        keys.len(),
+                        by(peer)
+                    ));
+                }
+                r
+            }
             Request::Record { action } => {
                 let on = action == RecordAction::Start;
                 if on && !self.shared.recorder_attached.load(Relaxed) {
@@ -102,6 +135,84 @@ impl Handler {
                 let was = self.shared.recording.swap(on, Relaxed);
                 Reply::Record { ok: True, recording: on, changed: was != on }
             }
+        }
+    }
+
+    async fn tare(&self, foot: TareFoot) -> Reply {
+        let mut inner = self.inner.lock().await;
+        let foot = foot_of(foot);
+        let id = inner.next_tare_id;
+        inner.next_tare_id += 1;
+        let period_s = inner.cfg.period_s();
+        let window_s = inner.cfg.insole.tare_window_ms * 1e-3;
+        let cycles = |ms: f64| (ms * 1e-3 / period_s).round() as u64;
+        self.shared.fitting.request(TareRequest {
+            id,
+            foot,
+            window_cycles: cycles(inner.cfg.insole.tare_window_ms),
+            min_cycles: cycles(inner.cfg.insole.tare_min_unloaded_ms),
+        });
+        let limit = Duration::from_secs_f64(window_s) + APPLY_TIMEOUT;
+        let t0 = tokio::time::Instant::now();
+        let outcome = loop {
+            if let Some(o) = self.shared.fitting.outcome(id) {
+                break o;
+            }
+            if t0.elapsed() > limit || self.shared.is_done() {
+                return Reply::error(
+                    ErrorKind::NotApplied,
+                    format!(
+                        "the control loop did not finish the tare within {:.1} s (is it running?)",
+                        limit.as_secs_f64()
+                    ),
+                );
+            }
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        };
+        if let Some(msg) = fitting::refusal(foot, &outcome, period_s) {
+            return Reply::error(ErrorKind::TareRefused, msg);
+        }
+        let TareOutcome::Done { offsets, samples, unloaded_before_n } = outcome else {
+            return Reply::error(ErrorKind::Other, "tare: unexpected outcome");
+        };
+        let v = offsets.to_vec();
+        match foot {
+            Foot::Prosthesis => inner.cfg.insole.prosthesis_offset_n = v.clone(),
+            Foot::Sound => inner.cfg.insole.sound_offset_n = v.clone(),
+        }
+        Reply::Tare {
+            ok: True,
+            foot: if foot == Foot::Sound { TareFoot::Sound } else { TareFoot::Prosthesis },
+            offsets_n: v,
+            unloaded_samples: samples,
+            unloaded_before_n,
+        }
+    }
+
+    async fn save(&self, peer: Option<PeerCred>) -> Reply {
+        let inner = self.inner.lock().await;
+        let Some(path) = inner.cfg.control.overlay_path_for(&inner.cfg.instance.name) else {
+            return Reply::error(
+                ErrorKind::SaveFailed,
+                "no overlay to save to: config key `control.overlay_path` is \"\" (set it, e.g. \
+                 \"/var/lib/ankled/{instance}.fit.toml\", and restart)",
+            );
+        };
+        let text = fitting::overlay_text(&inner.cfg, &format!("by {}", by(peer)));
+        if let Err(e) = fitting::write_atomically(&path, &text) {
+            return Reply::error(
+                ErrorKind::SaveFailed,
+                format!(
+                    "cannot write the overlay {} (control.overlay_path): {e}; the old file, if \
+                     any, is unchanged",
+                    path.display()
+                ),
+            );
+        }
+        Reply::Saved {
+            ok: True,
+            overlay: path.display().to_string(),
+            keys: fitting::overlay_keys().into_iter().map(String::from).collect(),
         }
     }
 
@@ -156,6 +267,17 @@ impl Handler {
     }
 }
 
+fn foot_of(f: TareFoot) -> Foot {
+    match f {
+        TareFoot::Prosthesis => Foot::Prosthesis,
+        TareFoot::Sound => Foot::Sound,
+    }
+}
+
+fn by(peer: Option<PeerCred>) -> String {
+    peer.map_or("an unknown peer".to_string(), |p| format!("uid {} pid {}", p.uid, p.pid))
+}
+
 /// The journal line of an applied `set`, e.g. `ankled: control: set reference.torque_fraction =
 /// 0.7 (was 1.0), applied at cycle 81234, by uid 1000 pid 4242`.
 pub fn set_line(
@@ -205,6 +327,7 @@ pub fn status_reply(s: &Snapshot) -> Reply {
             sample_to_command_p50_us: s.sample_to_command.p50_ns as f64 / 1e3,
             sample_to_command_p99_us: s.sample_to_command.p99_ns as f64 / 1e3,
             missed_samples: s.missed_samples,
+            torque_ramp: 1.0,
         },
     }
 }

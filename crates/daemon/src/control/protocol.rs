@@ -14,7 +14,7 @@ use serde_json::Value;
 pub const MAX_LINE: u64 = 4096;
 
 /// The ops, as the wire spells them (for the unknown-op message).
-pub const OPS: [&str; 4] = ["get", "set", "status", "record"];
+pub const OPS: [&str; 6] = ["get", "set", "status", "record", "tare", "save"];
 
 /// One request.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -31,6 +31,22 @@ pub enum Request {
     Status,
     /// Starts or stops recording.
     Record { action: RecordAction },
+    /// Tares one insole (`crate::fitting`): answered at the end of the window.
+    Tare {
+        #[serde(default)]
+        foot: TareFoot,
+    },
+    /// Writes the fitted values to the overlay (`crate::fitting`).
+    Save,
+}
+
+/// The insole of a `tare` request.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TareFoot {
+    #[default]
+    Prosthesis,
+    Sound,
 }
 
 /// The value of a `set`: a JSON number, or text (JSON has no NaN or infinity, so a client sends
@@ -119,6 +135,10 @@ pub enum ErrorKind {
     ControllerRefused,
     /// `record start` on a daemon without a recorder.
     NoRecorder,
+    /// A tare found the foot loaded, no swing, or an implausible offset (nothing changed).
+    TareRefused,
+    /// `save` without `[control] overlay_path`, or the overlay could not be written.
+    SaveFailed,
     /// A kind this client does not know (a newer daemon), or none (an older one).
     #[default]
     #[serde(other)]
@@ -191,6 +211,13 @@ pub struct StatusReply {
     /// Cycles run without the driver's `sensor_ready` signal (`loop.trigger = "sensor"`).
     #[serde(default)]
     pub missed_samples: u64,
+    /// The torque ramp-in factor in force, 0..1 (1 = full torque; absent from an older daemon).
+    #[serde(default = "full")]
+    pub torque_ramp: f64,
+}
+
+fn full() -> f64 {
+    1.0
 }
 
 /// One reply. Untagged on the wire: the variants differ in their fields (and `ok`).
@@ -219,6 +246,17 @@ pub enum Reply {
     },
     /// `record`: whether the daemon now records, and whether that changed.
     Record { ok: True, recording: bool, changed: bool },
+    /// `tare`, done: the foot's new offsets (N, one per channel), the unloaded frames averaged,
+    /// and what the unloaded foot read before (N).
+    Tare {
+        ok: True,
+        foot: TareFoot,
+        offsets_n: Vec<f64>,
+        unloaded_samples: u64,
+        unloaded_before_n: f64,
+    },
+    /// `save`: the overlay written and the keys it holds.
+    Saved { ok: True, overlay: String, keys: Vec<String> },
 }
 
 impl Reply {
@@ -326,6 +364,8 @@ mod tests {
             Request::Status,
             Request::Record { action: RecordAction::Start },
             Request::Record { action: RecordAction::Stop },
+            Request::Tare { foot: TareFoot::Sound },
+            Request::Save,
         ];
         for r in all {
             let line = serde_json::to_string(&r).unwrap();
@@ -349,6 +389,8 @@ mod tests {
                 Request::Set { key: "a.b".into(), value: SetValue::Text("inf".into()) },
             ),
             (json!({"op": "status"}), Request::Status),
+            (json!({"op": "tare"}), Request::Tare { foot: TareFoot::Prosthesis }),
+            (json!({"op": "save"}), Request::Save),
             (json!({"op": "status", "extra": 1}), Request::Status),
             (
                 json!({"op": "record", "action": "stop"}),
@@ -427,6 +469,7 @@ mod tests {
             sample_to_command_p50_us: 41.5,
             sample_to_command_p99_us: 90.0,
             missed_samples: 2,
+            torque_ramp: 0.5,
         };
         let all = [
             (
@@ -462,11 +505,27 @@ mod tests {
                     "gait_state": "FB", "heel_strikes": 3, "lateness_p99_us": 12.5,
                     "lateness_max_us": 40.0, "overruns": 0, "recorder_dropped": 0,
                     "recording": true, "degraded_bits": 0, "sample_to_command_p50_us": 41.5,
-                    "sample_to_command_p99_us": 90.0, "missed_samples": 2}),
+                    "sample_to_command_p99_us": 90.0, "missed_samples": 2,
+                    "torque_ramp": 0.5}),
             ),
             (
                 Reply::Record { ok: True, recording: false, changed: true },
                 json!({"ok": true, "recording": false, "changed": true}),
+            ),
+            (
+                Reply::Tare {
+                    ok: True,
+                    foot: TareFoot::Prosthesis,
+                    offsets_n: vec![0.25; 2],
+                    unloaded_samples: 812,
+                    unloaded_before_n: 12.5,
+                },
+                json!({"ok": true, "foot": "prosthesis", "offsets_n": [0.25, 0.25],
+                    "unloaded_samples": 812, "unloaded_before_n": 12.5}),
+            ),
+            (
+                Reply::Saved { ok: True, overlay: "/x/fit.toml".into(), keys: vec!["a.b".into()] },
+                json!({"ok": true, "overlay": "/x/fit.toml", "keys": ["a.b"]}),
             ),
         ];
         for (r, wire) in all {
