@@ -6,8 +6,8 @@ use super::peer::PeerCred;
 use super::protocol::{
     ErrorKind, RecordAction, Reply, Request, StatusReply, TareFoot, True, TunableInfo,
 };
-use crate::fitting::{self, Foot, TareOutcome, TareRequest};
 use crate::config::Config;
+use crate::fitting::{self, Foot, TareOutcome, TareRequest};
 use crate::journal::RateLimit;
 use crate::loop_shared::{LoopShared, Snapshot};
 use crate::tunables::{self, Tunable, TunableUpdate};
