@@ -1628,6 +1628,58 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_default_insole_section_gives_the_insoles_the_daemon_used_before_it() {
+        let cfg = Config::default_config();
+        let (p, s) = crate::si::insoles_from(&cfg).unwrap();
+        assert_eq!(p, knee_core::Insole::default());
+        assert_eq!(s, knee_core::Insole::default());
+        assert_eq!((cfg.insole.tare_window_ms, cfg.insole.tare_min_unloaded_ms), (3000.0, 200.0));
+        assert_eq!(cfg.reference.ramp_in_strides, 0.0, "ramp-in off by default");
+    }
+
+    #[test]
+    fn insole_arrays_are_checked_entry_by_entry_with_key_value_and_limit() {
+        let arr = |v: &str, n: usize| vec![v; n].join(", ");
+        let e = Config::from_toml_str(&format!(
+            "[insole]\nprosthesis_offset_n = [{}, 51.0]\n",
+            arr("0.5", 63)
+        ))
+        .unwrap_err()
+        .to_string();
+        assert_eq!(
+            e,
+            "config key `insole.prosthesis_offset_n[63]` = 51 is out of range: must be in [-50, 50] N"
+        );
+        let e = Config::from_toml_str(&format!("[insole]\nsound_gain = [{}]\n", arr("1.0", 63)))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("insole.sound_gain") && e.contains("63 entries") && e.contains("64"),
+            "{e}"
+        );
+        let e = Config::from_toml_str(&format!("[insole]\nx_mm = [{}]\n", arr("10.0", 64)))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("insole.y_mm") && e.contains("both"), "{e}");
+        let e = Config::from_toml_str(
+            "[insole]\ntare_window_ms = 1000.0\ntare_min_unloaded_ms = 2000.0\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("insole.tare_min_unloaded_ms") && e.contains("2000"), "{e}");
+        let e = Config::from_toml_str("[insole]\nofset_n = []\n").unwrap_err().to_string();
+        assert!(e.contains("ofset_n"), "unknown keys are refused: {e}");
+        // A gain of 2 on every prosthesis channel doubles the force the insole reads.
+        let cfg =
+            Config::from_toml_str(&format!("[insole]\nprosthesis_gain = [{}]\n", arr("2.0", 64)))
+                .unwrap();
+        let (p, s) = crate::si::insoles_from(&cfg).unwrap();
+        let raw = [1.5; knee_core::CHANNELS];
+        assert_eq!(p.force_and_cop(&raw).unwrap().force_n, 192.0, "2 × 64 × 1.5 N");
+        assert_eq!(s.force_and_cop(&raw).unwrap().force_n, 96.0);
+    }
+
+    #[test]
     fn embedded_default_parses_and_validates() {
         let c = Config::default_config();
         assert_eq!(c.loop_.rate_hz, 1000.0);

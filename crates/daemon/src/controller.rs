@@ -810,3 +810,21 @@ pub fn msg_state(s: GaitState) -> u32 {
         GaitState::Fallback => gait_state::FALLBACK,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_ramp_factor_is_k_plus_phase_over_n_and_off_at_zero() {
+        // Hand values of r = min(1, (k + φ)/N), k = strides − 1.
+        assert_eq!(ramp_factor(0.0, 0, None), 1.0, "off");
+        assert_eq!(ramp_factor(3.0, 0, Some(0.5)), 0.0, "before the first heel strike");
+        assert_eq!(ramp_factor(3.0, 2, None), 0.0, "no phase (stopped)");
+        assert_eq!(ramp_factor(4.0, 1, Some(0.5)), 0.125);
+        assert_eq!(ramp_factor(4.0, 3, Some(0.0)), 0.5);
+        assert_eq!(ramp_factor(4.0, 4, Some(0.999)), 3.999 / 4.0);
+        assert_eq!(ramp_factor(4.0, 5, Some(0.0)), 1.0);
+        assert_eq!(ramp_factor(2.5, 9, Some(0.3)), 1.0);
+    }
+}

@@ -64,7 +64,8 @@ impl CycleSink for EventCounter {
 #[test]
 fn controller_step_allocates_nothing_on_any_path() {
     let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let cfg = Config::default_config();
+    // With the torque ramp-in on, so its path runs too.
+    let cfg = Config::from_toml_str("[reference]\nramp_in_strides = 3.0\n").unwrap();
     let mut ctl = Controller::new(&cfg).unwrap();
     let mut sim = Simulator::new(&cfg).unwrap();
     let mut steps = 0u64;
@@ -85,6 +86,15 @@ fn controller_step_allocates_nothing_on_any_path() {
         if k == 3700 {
             ctl.request_stop(t);
         }
+        if k == 1000 {
+            // A tare over 1 s of walking (the control plane's side of the hand-off).
+            shared.fitting.request(ankled::fitting::TareRequest {
+                id: 1,
+                foot: ankled::fitting::Foot::Prosthesis,
+                window_cycles: 1000,
+                min_cycles: 100,
+            });
+        }
         if k == 1500 || k == 1800 {
             // Walking: every tunable changes at once (validated values, as the control plane
             // would push them), then back.
@@ -100,6 +110,7 @@ fn controller_step_allocates_nothing_on_any_path() {
         ARMED.store(true, SeqCst);
         apply_updates(&mut rx, &mut ctl, &shared, sink.as_mut(), t);
         let (cmd, st) = ctl.step(t, &out.sensor);
+        ctl.service_fitting(&shared.fitting);
         ARMED.store(false, SeqCst);
         steps += 1;
         modes[st.mode as usize] += 1;
@@ -113,6 +124,11 @@ fn controller_step_allocates_nothing_on_any_path() {
     assert_eq!(shared.applied_error.load(SeqCst), 0);
     assert_eq!(format!("{sink:?}"), format!("Some(EventCounter({applied}))"));
     assert!(modes.iter().all(|&m| m > 0), "every mode was exercised: {modes:?}");
+    assert!(
+        matches!(shared.fitting.outcome(1), Some(ankled::fitting::TareOutcome::Done { .. })),
+        "the tare ran to its end: {:?}",
+        shared.fitting.outcome(1)
+    );
     assert_eq!(ALLOCS.load(SeqCst), 0, "allocations during {steps} controller steps");
 }
 

@@ -426,5 +426,9 @@ mod tests {
         assert!(m.contains("1.5") && m.contains("(0, 1]"), "{m}");
         let (k, _) = kind(block_on(h.answer(Request::Record { action: RecordAction::Start })));
         assert_eq!(k, ErrorKind::NoRecorder);
+        // The default configuration names no overlay: `save` says which key to set.
+        let (k, m) = kind(block_on(h.answer(Request::Save)));
+        assert_eq!(k, ErrorKind::SaveFailed);
+        assert!(m.contains("control.overlay_path"), "{m}");
     }
 }
