@@ -73,6 +73,8 @@ impl Foot {
 
 /// What a tare found (fixed size, `Copy`: produced on the control thread).
 #[derive(Debug, Clone, Copy, PartialEq)]
+// Fixed size on purpose: the loop may not allocate, so the offsets are not boxed.
+#[allow(clippy::large_enum_variant)]
 pub enum TareOutcome {
     /// The new offsets, N, installed; `unloaded_before_n` is what the unloaded foot read on
     /// average with the old offsets (what the tare removed).

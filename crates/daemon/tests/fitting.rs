@@ -203,12 +203,7 @@ fn the_torque_ramps_in_over_the_configured_strides() {
     let run: Vec<StatusFrame> =
         r.p.l.status.iter().filter(|s| s.mode == mode::RUNNING).copied().collect();
     let origin =
-        r.p.l
-            .status
-            .iter()
-            .filter(|s| s.mode != mode::RUNNING)
-            .last()
-            .map_or(0, |s| s.heel_strikes);
+        r.p.l.status.iter().rev().find(|s| s.mode != mode::RUNNING).map_or(0, |s| s.heel_strikes);
     // Peak desired torque in each stride since the ramp began (k = heel strikes − origin − 1).
     let mut peak = [0.0f64; 8];
     for s in &run {
