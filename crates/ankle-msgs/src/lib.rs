@@ -492,9 +492,13 @@ pub mod event_kind {
     /// safety checks reset their sequence tracking. `name` = the new epoch in decimal (exact),
     /// `value` / `previous` = new / old epoch as f64 (rounded above 2⁵³).
     pub const DRIVER_EPOCH: u32 = 8;
+    /// An insole tare started (`ankled ctl tare`) before the cycle at `t_ns`: `code` = foot (0
+    /// prosthesis, 1 sound), `value` = window, s, `previous` = least unloaded frames.
+    /// Replay re-applies it (the offsets are computed again from the same frames).
+    pub const TARE: u32 = 9;
 
     /// The one spelling of each kind.
-    pub const NAMES: [(u32, &str); 8] = [
+    pub const NAMES: [(u32, &str); 9] = [
         (PARAMETER, "parameter"),
         (GAIT_STATE, "gait_state"),
         (FAULT, "fault"),
@@ -503,6 +507,7 @@ pub mod event_kind {
         (STOP_REQUESTED, "stop_requested"),
         (FORCE_STOP, "force_stop"),
         (DRIVER_EPOCH, "driver_epoch"),
+        (TARE, "tare"),
     ];
 
     /// The name of kind `v`, `None` for a value no kind has.

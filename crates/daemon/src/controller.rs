@@ -236,8 +236,8 @@ struct Params {
     /// `reference.ramp_in_strides` (module docs: torque ramp-in); 0 = off.
     ramp_strides: f64,
     /// The tare's bounds in cycles, and the unloaded limit's source.
-    tare_window_cycles: u64,
-    tare_min_cycles: u64,
+    tare_window_ns: u64,
+    tare_min_samples: u64,
 }
 
 /// The ramp-in factor `r = min(1, (k + φ) / N)` of the `k`-th stride since the ramp began
@@ -259,7 +259,9 @@ struct TareRun {
     id: u64,
     foot: crate::fitting::Foot,
     acc: knee_core::TareAccumulator,
-    cycles_left: u64,
+    window_ns: u64,
+    /// The window's end, controller time (set by the first step of the tare).
+    end_ns: Option<u64>,
     min_samples: u64,
     loaded_sum_n: f64,
     loaded_samples: u64,
@@ -347,9 +349,8 @@ impl Controller {
                 mass_ratio: 1.0,
                 mass_config_kg: cfg.user.mass_kg,
                 ramp_strides: cfg.reference.ramp_in_strides,
-                tare_window_cycles: (cfg.insole.tare_window_ms * 1e-3 * cfg.loop_.rate_hz).round()
-                    as u64,
-                tare_min_cycles: (cfg.insole.tare_min_unloaded_ms * 1e-3 * cfg.loop_.rate_hz)
+                tare_window_ns: (cfg.insole.tare_window_ms * 1e6).round() as u64,
+                tare_min_samples: (cfg.insole.tare_min_unloaded_ms * 1e-3 * cfg.loop_.rate_hz)
                     .round() as u64,
             },
             reference,
@@ -595,7 +596,7 @@ impl Controller {
             // Starting or safe: the ramp-in starts again from the next heel strike.
             self.ramp_origin = self.phase.strikes();
         }
-        self.tick_tare();
+        self.tick_tare(t_ns);
 
         let cmd = CommandFrame {
             mode: m,
@@ -633,36 +634,42 @@ impl Controller {
         (cmd, status)
     }
 
-    /// The loop's fitting hand-off, once a cycle after [`Self::step`] (`crate::fitting`): takes a
-    /// new tare request, publishes a finished tare's outcome and the ramp factor. No allocation,
-    /// no lock: atomics only.
-    pub fn service_fitting(&mut self, sh: &crate::fitting::FittingShared) {
+    /// The loop's fitting hand-off, once a cycle before [`Self::step`] (`crate::fitting`):
+    /// publishes a finished tare's outcome and the ramp factor, and takes a new tare request,
+    /// returned so that the loop records it (a replay starts it again before the same cycle).
+    /// No allocation, no lock: atomics only.
+    pub fn service_fitting(
+        &mut self,
+        sh: &crate::fitting::FittingShared,
+    ) -> Option<crate::fitting::TareRequest> {
         sh.ramp_bits.store(self.ramp.to_bits(), std::sync::atomic::Ordering::Relaxed);
         if let Some((id, o)) = self.tare_done.take() {
             sh.publish(id, &o);
         }
-        if let Some(r) = sh.pending(self.tare_seen) {
-            self.tare_seen = r.id;
-            self.start_tare(r.id, r.foot, r.window_cycles, r.min_cycles);
-        }
+        let r = sh.pending(self.tare_seen)?;
+        self.tare_seen = r.id;
+        self.start_tare(r.id, r.foot, r.window_ns, r.min_samples);
+        Some(r)
     }
 
-    /// Starts tare `id` of `foot` over `window_cycles` cycles, needing `min_cycles` unloaded
-    /// frames (0 = the configuration's `insole.tare_*`). Replaces a tare in progress.
+    /// Starts tare `id` of `foot` over `window_ns` of controller time from the next step,
+    /// needing `min_samples` unloaded frames (0 = the configuration's `insole.tare_*`). Replaces a
+    /// tare in progress.
     pub fn start_tare(
         &mut self,
         id: u64,
         foot: crate::fitting::Foot,
-        window_cycles: u64,
-        min_cycles: u64,
+        window_ns: u64,
+        min_samples: u64,
     ) {
-        let w = if window_cycles == 0 { self.p.tare_window_cycles } else { window_cycles };
-        let m = if min_cycles == 0 { self.p.tare_min_cycles } else { min_cycles };
+        let w = if window_ns == 0 { self.p.tare_window_ns } else { window_ns };
+        let m = if min_samples == 0 { self.p.tare_min_samples } else { min_samples };
         self.tare = Some(TareRun {
             id,
             foot,
             acc: knee_core::TareAccumulator::default(),
-            cycles_left: w.max(1),
+            window_ns: w.max(1),
+            end_ns: None,
             min_samples: m.max(1),
             loaded_sum_n: 0.0,
             loaded_samples: 0,
@@ -705,11 +712,11 @@ impl Controller {
     }
 
     /// Counts the tare's window down and, at its end, decides (`crate::fitting` module docs).
-    fn tick_tare(&mut self) {
+    fn tick_tare(&mut self, t_ns: u64) {
         use crate::fitting::{Foot, TareOutcome};
         let Some(t) = self.tare.as_mut() else { return };
-        t.cycles_left -= 1;
-        if t.cycles_left > 0 {
+        let end = *t.end_ns.get_or_insert(t_ns.saturating_add(t.window_ns));
+        if t_ns < end {
             return;
         }
         let t = *t;

@@ -387,8 +387,14 @@ fn control_thread(
                 r.event(&EventRecord::new(wake, event_kind::FORCE_STOP, 0, 0.0, 0.0, "force_stop"));
             }
         }
+        if let Some(t) = ctl.service_fitting(&sh.fitting)
+            && let Some(r) = opts.recorder.as_mut()
+        {
+            let foot = u32::from(t.foot == crate::fitting::Foot::Sound);
+            let (w, m) = (t.window_ns as f64 * 1e-9, t.min_samples as f64);
+            let _ = r.event(&EventRecord::new(wake, event_kind::TARE, foot, w, m, "tare"));
+        }
         let (cmd, mut st) = ctl.step(wake, &sensor);
-        ctl.service_fitting(&sh.fitting);
         st.wake_lateness_ns = late;
         st.compute_ns = last_compute;
         st.overruns = overruns;

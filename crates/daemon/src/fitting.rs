@@ -3,10 +3,11 @@
 //!
 //! # The tare (`ankled ctl tare [--foot prosthesis|sound]`)
 //! Done **on the control thread, from the frames it steps on, without allocation**: the control
-//! plane writes the request into [`FittingShared`] (foot, window and minimum in cycles, then the
-//! request id with release ordering); the loop sees the new id at its next cycle
-//! (`Controller::service_fitting`, one atomic load a cycle), and for the next
-//! `insole.tare_window_ms` of cycles adds each frame in which that foot is **unloaded** — the
+//! plane writes the request into [`FittingShared`] (foot, window in ns, least unloaded frames,
+//! then the request id with release ordering); the loop sees the new id at its next cycle
+//! boundary (`Controller::service_fitting`, one atomic load a cycle, before the step; the loop
+//! records a `tare` event there so a replay starts the same tare before the same cycle), and for
+//! the next `insole.tare_window_ms` of controller time adds each frame in which that foot is **unloaded** — the
 //! gait machine's debounced contact off and the foot's force below `gait.contact_off_n` (the
 //! noise floor), on a frame that passed the checks — into a fixed-size
 //! [`knee_core::TareAccumulator`] (64 sums and a count). At the window's end:
@@ -100,8 +101,8 @@ pub struct FittingShared {
     pub request_id: AtomicU64,
     /// 0 = prosthesis, 1 = sound.
     pub request_foot: AtomicU32,
-    pub request_window_cycles: AtomicU64,
-    pub request_min_cycles: AtomicU64,
+    pub request_window_ns: AtomicU64,
+    pub request_min_samples: AtomicU64,
     /// Id of the newest finished tare, stored last with release ordering by the loop.
     pub done_id: AtomicU64,
     code: AtomicU32,
@@ -120,8 +121,8 @@ impl Default for FittingShared {
         Self {
             request_id: AtomicU64::new(0),
             request_foot: AtomicU32::new(0),
-            request_window_cycles: AtomicU64::new(0),
-            request_min_cycles: AtomicU64::new(0),
+            request_window_ns: AtomicU64::new(0),
+            request_min_samples: AtomicU64::new(0),
             done_id: AtomicU64::new(0),
             code: AtomicU32::new(0),
             samples: AtomicU64::new(0),
@@ -140,16 +141,16 @@ impl Default for FittingShared {
 pub struct TareRequest {
     pub id: u64,
     pub foot: Foot,
-    pub window_cycles: u64,
-    pub min_cycles: u64,
+    pub window_ns: u64,
+    pub min_samples: u64,
 }
 
 impl FittingShared {
     /// Control plane: asks the loop for tare `id`.
     pub fn request(&self, r: TareRequest) {
         self.request_foot.store(u32::from(r.foot == Foot::Sound), Relaxed);
-        self.request_window_cycles.store(r.window_cycles, Relaxed);
-        self.request_min_cycles.store(r.min_cycles, Relaxed);
+        self.request_window_ns.store(r.window_ns, Relaxed);
+        self.request_min_samples.store(r.min_samples, Relaxed);
         self.request_id.store(r.id, Release);
     }
     /// Loop: the request newer than `seen`, if any (one atomic load when there is none).
@@ -158,8 +159,8 @@ impl FittingShared {
         (id > seen).then(|| TareRequest {
             id,
             foot: if self.request_foot.load(Relaxed) == 1 { Foot::Sound } else { Foot::Prosthesis },
-            window_cycles: self.request_window_cycles.load(Relaxed),
-            min_cycles: self.request_min_cycles.load(Relaxed),
+            window_ns: self.request_window_ns.load(Relaxed),
+            min_samples: self.request_min_samples.load(Relaxed),
         })
     }
     /// Loop: publishes the outcome of tare `id` (no allocation).
@@ -382,7 +383,8 @@ mod tests {
         let sh = FittingShared::default();
         assert_eq!(sh.ramp(), 1.0);
         assert!(sh.pending(0).is_none());
-        let r = TareRequest { id: 3, foot: Foot::Sound, window_cycles: 3000, min_cycles: 200 };
+        let r =
+            TareRequest { id: 3, foot: Foot::Sound, window_ns: 3_000_000_000, min_samples: 200 };
         sh.request(r);
         assert_eq!(sh.pending(0), Some(r));
         assert!(sh.pending(3).is_none(), "seen once, not again");

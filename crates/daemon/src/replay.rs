@@ -19,6 +19,7 @@
 
 use crate::config::{Config, ConfigError};
 use crate::controller::{BuildError, Controller};
+use crate::fitting::Foot;
 use crate::hook::{EventRecord, event_kind};
 use crate::recorder::frame_from_bytes;
 use ankle_log::{ChannelLog, Log};
@@ -197,7 +198,10 @@ pub fn replay(
         .filter(|e| {
             matches!(
                 e.kind,
-                event_kind::PARAMETER | event_kind::STOP_REQUESTED | event_kind::FORCE_STOP
+                event_kind::PARAMETER
+                    | event_kind::STOP_REQUESTED
+                    | event_kind::FORCE_STOP
+                    | event_kind::TARE
             )
         })
         .collect();
@@ -231,6 +235,10 @@ pub fn replay(
             match e.kind {
                 event_kind::STOP_REQUESTED => ctl.request_stop(e.t_ns),
                 event_kind::FORCE_STOP => ctl.force_stop(),
+                event_kind::TARE => {
+                    let foot = if e.code == 1 { Foot::Sound } else { Foot::Prosthesis };
+                    ctl.start_tare(0, foot, (e.value * 1e9).round() as u64, e.previous as u64);
+                }
                 _ => {
                     apply(&mut ctl, &e).map_err(|why| ReplayError::Parameter {
                         name: e.name_str().to_string(),

@@ -91,8 +91,8 @@ fn controller_step_allocates_nothing_on_any_path() {
             shared.fitting.request(ankled::fitting::TareRequest {
                 id: 1,
                 foot: ankled::fitting::Foot::Prosthesis,
-                window_cycles: 1000,
-                min_cycles: 100,
+                window_ns: 1_000_000_000,
+                min_samples: 100,
             });
         }
         if k == 1500 || k == 1800 {
@@ -109,8 +109,8 @@ fn controller_step_allocates_nothing_on_any_path() {
         }
         ARMED.store(true, SeqCst);
         apply_updates(&mut rx, &mut ctl, &shared, sink.as_mut(), t);
+        let _ = ctl.service_fitting(&shared.fitting);
         let (cmd, st) = ctl.step(t, &out.sensor);
-        ctl.service_fitting(&shared.fitting);
         ARMED.store(false, SeqCst);
         steps += 1;
         modes[st.mode as usize] += 1;

@@ -21,6 +21,10 @@ struct Rig {
 }
 
 fn rig(name: &str, extra: &str) -> Rig {
+    rig_with(name, extra, &[])
+}
+
+fn rig_with(name: &str, extra: &str, daemon_args: &[&str]) -> Rig {
     let inst = common::instance("f", name);
     let dir = common::scratch("fit", name);
     let toml = format!(
@@ -37,7 +41,7 @@ fn rig(name: &str, extra: &str) -> Rig {
     let path = dir.join("config.toml");
     std::fs::write(&path, toml).unwrap();
     let socket = dir.join(format!("{inst}.sock"));
-    let mut r = Rig { p: common::Rig::start(&inst, &path, &[], &[]), dir, socket };
+    let mut r = Rig { p: common::Rig::start(&inst, &path, daemon_args, &[]), dir, socket };
     wait_socket(&mut r.p.daemon, &r.socket);
     r
 }
@@ -113,9 +117,10 @@ fn offsets_of(v: &Value) -> Vec<f64> {
 }
 
 #[test]
-fn tare_while_walking_installs_the_mean_of_the_swing_frames() {
+fn tare_while_walking_installs_the_mean_of_the_swing_frames_and_replays_bit_for_bit() {
     let _g = serial();
-    let mut r = rig("walk", "");
+    let rec = common::scratch("fitrec", "walk");
+    let mut r = rig_with("walk", "", &["--record", rec.to_str().unwrap()]);
     let mut sensors = Sensors::new(&r.p.inst);
     walk_in(&mut r);
     let out = ctl_polling(&mut r, &mut sensors, &["tare"]);
@@ -166,7 +171,24 @@ fn tare_while_walking_installs_the_mean_of_the_swing_frames() {
     let hs = r.p.l.status.last().unwrap().heel_strikes;
     r.p.l.until(Duration::from_secs(10), "two more heel strikes", |s| s.heel_strikes >= hs + 2);
     assert!(r.p.l.status.iter().all(|s| s.mode != mode::SAFE));
+
+    // The recording holds the tare as an event: a replay starts it before the same cycle, computes
+    // the same offsets from the same frames, and reproduces every command bit for bit.
+    kill(&r.p.daemon, libc::SIGTERM);
+    assert_eq!(common::wait_exit(&mut r.p.daemon, Duration::from_secs(20)), Some(0));
+    let log = ankle_log::read(common::only_mcap(&rec)).unwrap();
+    let cfg = ankled::replay::recorded_config(&log).unwrap();
+    let rep = ankled::replay::replay(&log, &cfg, &mut ankled::tunables::apply_event).unwrap();
+    assert!(rep.bit_exact(), "{}", rep.text());
+    let tares: Vec<_> = ankled::replay::events(&log)
+        .into_iter()
+        .filter(|e| e.kind == ankle_msgs::event_kind::TARE)
+        .collect();
+    assert_eq!(tares.len(), 1, "{tares:?}");
+    assert_eq!((tares[0].code, tares[0].value, tares[0].previous), (0, 3.0, 200.0));
+    assert!(rep.cycles > 3000, "{} cycles replayed", rep.cycles);
     let _ = std::fs::remove_dir_all(&r.dir);
+    let _ = std::fs::remove_dir_all(&rec);
 }
 
 #[test]
@@ -199,11 +221,24 @@ fn tare_while_standing_is_refused_naming_the_force_and_the_limit() {
 fn the_torque_ramps_in_over_the_configured_strides() {
     let _g = serial();
     let mut r = rig("ramp", "[reference]\nramp_in_strides = 3.0\n");
-    r.p.l.until(Duration::from_secs(60), "seven heel strikes", |s| s.heel_strikes >= 7);
-    let run: Vec<StatusFrame> =
-        r.p.l.status.iter().filter(|s| s.mode == mode::RUNNING).copied().collect();
-    let origin =
-        r.p.l.status.iter().rev().find(|s| s.mode != mode::RUNNING).map_or(0, |s| s.heel_strikes);
+    // Seven strides since the ramp last began (a safe episode on this loaded machine restarts
+    // it: the origin is the heel-strike count of the last frame not RUNNING).
+    let origin_of = |st: &[StatusFrame]| {
+        st.iter().rev().find(|s| s.mode != mode::RUNNING).map_or(0, |s| s.heel_strikes)
+    };
+    let t0 = Instant::now();
+    loop {
+        r.p.l.poll();
+        let o = origin_of(&r.p.l.status);
+        if r.p.l.status.last().is_some_and(|s| s.mode == mode::RUNNING && s.heel_strikes >= o + 7) {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(90), "no 7 strides: {:?}", r.p.l.status.last());
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let origin = origin_of(&r.p.l.status);
+    let from = r.p.l.status.iter().rposition(|s| s.mode != mode::RUNNING).map_or(0, |i| i + 1);
+    let run: Vec<StatusFrame> = r.p.l.status[from..].to_vec();
     // Peak desired torque in each stride since the ramp began (k = heel strikes − origin − 1).
     let mut peak = [0.0f64; 8];
     for s in &run {

@@ -136,3 +136,22 @@ def test_an_unknown_op_is_a_typed_refusal_naming_it(daemon: str) -> None:
 def test_unreachable_daemon_is_a_control_error(tmp_path: pathlib.Path) -> None:
     with pytest.raises(ControlError, match="cannot reach the daemon"):
         Client(tmp_path / "absent.sock").status()
+
+
+def test_tare_while_walking_returns_the_new_offsets(daemon: str) -> None:
+    r = Client(daemon).tare()
+    assert r.foot == "prosthesis"
+    assert len(r.offsets_n) == 64
+    # The default window (3 s) at 1 stride/s holds ~1.2 s of swing; at least the 200 ms minimum.
+    assert 200 <= r.unloaded_samples <= 3000
+    # The old offsets were 0 with gain 1: the unloaded foot read the new offsets' sum.
+    assert r.unloaded_before_n == pytest.approx(sum(r.offsets_n), rel=1e-9, abs=1e-9)
+    with pytest.raises(ControlError) as e:
+        Client(daemon)._request({"op": "tare", "foot": "left"})
+    assert e.value.kind == "malformed"
+
+
+def test_save_without_an_overlay_path_is_refused_naming_the_key(daemon: str) -> None:
+    with pytest.raises(ControlError, match="control.overlay_path") as e:
+        Client(daemon).save()
+    assert e.value.kind == "save_failed"

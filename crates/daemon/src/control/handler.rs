@@ -149,10 +149,11 @@ impl Handler {
         self.shared.fitting.request(TareRequest {
             id,
             foot,
-            window_cycles: cycles(inner.cfg.insole.tare_window_ms),
-            min_cycles: cycles(inner.cfg.insole.tare_min_unloaded_ms),
+            window_ns: (window_s * 1e9).round() as u64,
+            min_samples: cycles(inner.cfg.insole.tare_min_unloaded_ms),
         });
-        let limit = Duration::from_secs_f64(window_s) + APPLY_TIMEOUT;
+        // The window in controller time, plus the loop's answer (a loaded machine may stall).
+        let limit = Duration::from_secs_f64(window_s) + 2 * APPLY_TIMEOUT;
         let t0 = tokio::time::Instant::now();
         let outcome = loop {
             if let Some(o) = self.shared.fitting.outcome(id) {

@@ -101,7 +101,7 @@ from ._pyankle import (
 )
 
 # --- live tuning client ---
-from .client import Client, ControlError, SetResult, Tunable
+from .client import Client, ControlError, SetResult, TareResult, Tunable
 
 # --- results out: to_dict / to_pandas / pickling; own data in: datasets ---
 from . import _results, datasets
@@ -188,6 +188,7 @@ __all__ = [
     "Client",
     "ControlError",
     "SetResult",
+    "TareResult",
     "Tunable",
     # results out, data in
     "ResultRecord",

@@ -17,7 +17,7 @@ import os
 import socket
 import time
 from dataclasses import dataclass
-from typing import Any, Dict, Optional, Union, overload
+from typing import Any, Dict, Optional, Tuple, Union, overload
 
 from ._pyankle import PyankleError
 
@@ -60,6 +60,17 @@ class SetResult:
     previous: float
     unit: str
     applied_at_cycle: int
+
+
+@dataclass(frozen=True)
+class TareResult:
+    """A done tare: the foot's new per-channel ``offsets_n`` (N, 64 of them), the number of
+    unloaded frames averaged, and what the unloaded foot read before the tare (N)."""
+
+    foot: str
+    offsets_n: Tuple[float, ...]
+    unloaded_samples: int
+    unloaded_before_n: float
 
 
 class Client:
@@ -182,3 +193,28 @@ class Client:
         """Starts (``True``) or stops recording; returns whether the daemon is now recording."""
         r = self._request({"op": "record", "action": "start" if start else "stop"})
         return bool(r["recording"])
+
+    def tare(self, foot: str = "prosthesis") -> TareResult:
+        """Tares one insole (``foot``: ``"prosthesis"`` or ``"sound"``): the control loop averages
+        each channel over the frames of ``[insole] tare_window_ms`` in which the foot is unloaded
+        (its swing) and installs the means as the offsets, N. Returns at the window's end (3 s by
+        default), so ``timeout_s`` must exceed the window.
+
+        Raises :class:`ControlError` with ``kind == "tare_refused"`` while the foot is loaded
+        (the message names its force and the limit ``gait.contact_off_n``, N) or when no swing
+        came in the window: the offsets are unchanged then.
+        """
+        r = self._request({"op": "tare", "foot": foot})
+        return TareResult(
+            foot=str(r["foot"]),
+            offsets_n=tuple(float(v) for v in r["offsets_n"]),
+            unloaded_samples=int(r["unloaded_samples"]),
+            unloaded_before_n=float(r["unloaded_before_n"]),
+        )
+
+    def save(self) -> str:
+        """Writes the live-tuned values (every tunable, the tare offsets) to the daemon's overlay
+        (``[control] overlay_path``) atomically, and returns its path; the daemon loads it over
+        its configuration file on the next start. Raises :class:`ControlError` with ``kind ==
+        "save_failed"`` when no overlay is configured or it cannot be written."""
+        return str(self._request({"op": "save"})["overlay"])
