@@ -340,3 +340,46 @@ fn save_then_restart_brings_the_tuned_values_and_the_tare_back() {
     );
     let _ = std::fs::remove_dir_all(&r.dir);
 }
+
+/// In process (the controller and the simulator stepped together, no real time): after a safe
+/// state clears, the torque ramps in again from zero, restarting at the next heel strike.
+#[test]
+fn the_ramp_in_restarts_after_a_fault_clears() {
+    let cfg =
+        ankled::config::Config::from_toml_str("[reference]\nramp_in_strides = 2.0\n").unwrap();
+    let mut ctl = ankled::controller::Controller::new(&cfg).unwrap();
+    let mut sim = ankled::sim::Simulator::new(&cfg).unwrap();
+    let mut frames: Vec<StatusFrame> = vec![];
+    for k in 1..=16_000u64 {
+        let t = k * 1_000_000;
+        let mut out = sim.step(t);
+        // A NaN knee angle for 50 ms at 8 s: the safe state, auto-cleared 500 ms later.
+        if (8000..8050).contains(&k) {
+            out.sensor.knee_angle_rad = f64::NAN;
+        }
+        let (cmd, st) = ctl.step(t, &out.sensor);
+        sim.command(&cmd);
+        frames.push(st);
+    }
+    let safe_end = frames.iter().rposition(|s| s.mode == mode::SAFE).expect("a safe state");
+    assert!(frames[..8000].iter().any(|s| s.torque_scale == 1.0), "full torque before the fault");
+    let after = &frames[safe_end + 1..];
+    assert!(after.iter().all(|s| s.mode == mode::RUNNING), "cleared and running");
+    let origin = frames[safe_end].heel_strikes;
+    // Zero until the first heel strike after the clear, below 1 through the next two strides,
+    // exactly 1 from the third heel strike on.
+    for s in after {
+        let k = s.heel_strikes - origin;
+        match k {
+            0 => assert_eq!(s.torque_scale, 0.0, "seq {}", s.seq),
+            1 | 2 => assert!(s.torque_scale < 1.0, "seq {} stride {k}", s.seq),
+            _ => assert_eq!(s.torque_scale, 1.0, "seq {} stride {k}", s.seq),
+        }
+    }
+    let last = after.last().unwrap();
+    assert!(
+        last.heel_strikes >= origin + 3,
+        "{} strides after the clear",
+        last.heel_strikes - origin
+    );
+}
