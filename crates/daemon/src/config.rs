@@ -938,8 +938,7 @@ pub static RULES: &[Rule] = &[
         daemon(0.0, 20.0),
         reference.ramp_in_strides
     ),
-    // At least two strides of walking at the slowest accepted stride (user.stride_max_s 2.5 s
-    // would need 5 s; 0.5 s holds one swing of a 1 s stride); at most a minute.
+    // At least 0.5 s (one swing of a 1 s stride lasts ≈ 0.4 s); at most a minute.
     rule!(
         "insole.tare_window_ms",
         Unit::Same("ms"),

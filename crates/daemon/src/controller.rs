@@ -235,7 +235,7 @@ struct Params {
     mass_config_kg: f64,
     /// `reference.ramp_in_strides` (module docs: torque ramp-in); 0 = off.
     ramp_strides: f64,
-    /// The tare's bounds in cycles, and the unloaded limit's source.
+    /// The tare's window (controller time, ns) and least unloaded frames from `[insole]`.
     tare_window_ns: u64,
     tare_min_samples: u64,
 }
