@@ -58,14 +58,20 @@
 //! {"op":"status"}                         → {"ok":true,"cycles":..,"mode":"running","latched_faults":[..],"latched_fault_bits":..,
 //!                                            "gait_state":"MS","heel_strikes":..,"lateness_p99_us":..,"lateness_max_us":..,
 //!                                            "overruns":..,"recorder_dropped":..,"recording":..,"degraded_bits":..,
-//!                                            "sample_to_command_p50_us":..,"sample_to_command_p99_us":..,"missed_samples":..}
+//!                                            "sample_to_command_p50_us":..,"sample_to_command_p99_us":..,"missed_samples":..,
+//!                                            "torque_ramp":..}  (the ramp-in factor, 0..1)
 //! {"op":"record","action":"start"|"stop"} → {"ok":true,"recording":true,"changed":true}
+//! {"op":"tare","foot":"prosthesis"|"sound"}  (foot optional: prosthesis)
+//!                                         → {"ok":true,"foot":..,"offsets_n":[64 numbers, N],"unloaded_samples":N,"unloaded_before_n":..}
+//!                                            at the end of insole.tare_window_ms (crate::fitting); refused: "kind":"tare_refused"
+//! {"op":"save"}                           → {"ok":true,"overlay":"<path>","keys":[..]}; refused: "kind":"save_failed"
 //! any refusal                             → {"ok":false,"kind":"<ErrorKind>","error":"<message naming what was wrong:
 //!                                            the key, the value and the limit; the unknown op; the missing field>"}
 //! ```
 //!
 //! `kind` is one of `permission_denied`, `malformed`, `unknown_op`, `invalid`, `busy`,
-//! `not_applied`, `controller_refused`, `no_recorder` ([`ErrorKind`]).
+//! `not_applied`, `controller_refused`, `no_recorder`, `tare_refused`, `save_failed`
+//! ([`ErrorKind`]). A `tare` holds the same lock as `set` for its window (sets wait for it).
 
 pub mod cli;
 pub mod client;
