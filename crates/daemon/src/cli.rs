@@ -137,28 +137,38 @@ pub fn derive_config(text: Option<&str>, overrides: &[Override]) -> Result<Confi
 /// over the file and the overrides applied again (`crate::fitting`: default < file < overlay <
 /// command line); an error in the overlay names the overlay.
 pub fn load_config(path: Option<&Path>, overrides: &[Override]) -> Result<Config, ConfigError> {
+    load_config_with(path, overrides, true)
+}
+
+/// The overlay `cfg` names, when that file exists (what [`load_config`] merged).
+pub fn overlay_in_use(cfg: &Config) -> Option<PathBuf> {
+    cfg.control.overlay_path_for(&cfg.instance.name).filter(|p| p.exists())
+}
+
+/// [`load_config`], with the overlay merged only when `overlay` (`ankled ctl` needs the socket
+/// path alone, and a bad overlay must not keep it from reaching the daemon).
+fn load_config_with(
+    path: Option<&Path>,
+    overrides: &[Override],
+    overlay: bool,
+) -> Result<Config, ConfigError> {
     let text = path.map(config::read_text).transpose()?;
     let in_file = |e: ConfigError| match path {
         Some(p) => e.in_file(p),
         None => e,
     };
     let cfg = derive_config(text.as_deref(), overrides).map_err(in_file)?;
-    let Some(op) = cfg.control.overlay_path_for(&cfg.instance.name) else { return Ok(cfg) };
-    if !op.exists() {
-        return Ok(cfg);
-    }
+    let Some(op) = overlay_in_use(&cfg).filter(|_| overlay) else { return Ok(cfg) };
     let over = config::read_text(&op)?;
     let mut t = match text.as_deref() {
         Some(text) => config::parse_table(text).map_err(in_file)?,
         None => toml::Table::new(),
     };
-    let n = crate::fitting::overlay_over(&mut t, &over).map_err(|e| e.in_file(&op))?;
+    crate::fitting::overlay_over(&mut t, &over).map_err(|e| e.in_file(&op))?;
     for o in overrides {
         o.apply(&mut t)?;
     }
-    let cfg = Config::from_table(t).map_err(|e| e.in_file(&op))?;
-    eprintln!("ankled: {n} fitted values from the overlay {} over the configuration", op.display());
-    Ok(cfg)
+    Config::from_table(t).map_err(|e| e.in_file(&op))
 }
 
 /// `ankled run`'s options.
@@ -186,6 +196,9 @@ pub fn run(args: RunArgs, warn: &mut dyn FnMut(&str)) -> Result<RunOutcome, CliE
     overrides.extend(args.instance.map(Override::Instance));
     overrides.extend(args.record.map(Override::Record));
     let cfg = load_config(args.config.as_deref(), &overrides)?;
+    if let Some(op) = overlay_in_use(&cfg) {
+        eprintln!("ankled: fitted values from the overlay {} over the configuration", op.display());
+    }
     let controller = Controller::new(&cfg)?;
     preflight(&cfg, args.config.as_deref())?;
     let (sink, writer) = if cfg.recorder.enabled {
@@ -348,8 +361,8 @@ pub fn ctl_socket(
     if let Some(s) = socket {
         return Ok(s);
     }
-    let cfg =
-        load_config(config, &instance.into_iter().map(Override::Instance).collect::<Vec<_>>())?;
+    let overrides: Vec<Override> = instance.into_iter().map(Override::Instance).collect();
+    let cfg = load_config_with(config, &overrides, false)?;
     Ok(cfg.control.socket_path_for(&cfg.instance.name))
 }
 
