@@ -841,6 +841,24 @@ impl GaitStateMachine {
 mod tests {
     use super::*;
 
+    #[test]
+    fn a_new_calibration_applies_from_the_next_step_to_its_foot_only() {
+        let mut m = GaitStateMachine::new(GaitConfig::default()).unwrap();
+        // Every channel reads 1 N: 64 N on each foot with the default calibration.
+        let raw = FootInput::Channels([1.0; crate::insole::CHANNELS]);
+        let inputs = GaitInputs { left: raw, right: raw, knee_angle_rad: 0.1 };
+        let o = m.step(0.0, &inputs);
+        assert_eq!((o.prosthesis.force_n, o.sound.force_n), (64.0, 64.0));
+        // An offset of 1 N per channel on the prosthesis (right, the default side) insole.
+        let cal =
+            InsoleCalibration::default().with_offset(&[1.0; crate::insole::CHANNELS]).unwrap();
+        m.set_calibration(true, cal);
+        assert_eq!(m.calibration(true), cal);
+        assert_eq!(m.calibration(false), InsoleCalibration::default());
+        let o = m.step(0.001, &inputs);
+        assert_eq!((o.prosthesis.force_n, o.sound.force_n), (0.0, 64.0));
+    }
+
     fn load(f: f64, c: f64) -> FootInput {
         FootInput::Load { force_n: f, cop_m: c }
     }
