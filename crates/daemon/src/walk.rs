@@ -99,6 +99,87 @@ pub struct Tracking {
     pub peak_pct: f64,
 }
 
+/// Gait-phase bins of the tracking profile: 10 % of the stride each.
+pub const PHASE_BINS: usize = 10;
+
+/// The tracking errors in one gait-phase bin `[i/10, (i+1)/10)` of the true phase.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PhaseBin {
+    /// Running cycles scored in the bin.
+    pub cycles: usize,
+    /// Actuator torque error (true `T(α, P)` − demanded), N·m and % of the peak reference.
+    pub actuator: Tracking,
+    /// Ankle torque against the reference at the true phase.
+    pub ankle: Tracking,
+    /// Cycles in the bin with the driver's current limit or the voltage line clipping.
+    pub clipped: usize,
+}
+
+/// The cycles (in the scoring window, running) where a limit clipped what the controller asked:
+/// the drive's current limit (the driver's peak current), the drive's voltage line
+/// `|R I + k_e ω| = V_s` (the speed the supply allows at that current: the motor's speed
+/// limit), and the controller's own velocity-command and rate limits (`[limits]`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Saturation {
+    /// Running cycles scored.
+    pub cycles: usize,
+    /// Cycles the driver's current limit clipped (`|I| = I_max`).
+    pub current: usize,
+    /// Cycles the supply voltage clipped (`|V| = V_s`: the speed limit at that current).
+    pub voltage: usize,
+    /// Cycles whose velocity command sat at `limits.motor_velocity_max_rad_s`.
+    pub command_velocity: usize,
+    /// Cycles whose command moved by `limits.motor_accel_max_rad_s2 · dt` (the rate limit).
+    pub command_rate: usize,
+    /// Strides (of those scored) with at least one current or voltage clip.
+    pub strides_clipped: usize,
+    /// Largest `|I|`, A, and `|V|`, V, over the window, with the limits.
+    pub peak_current_a: f64,
+    pub current_limit_a: f64,
+    pub peak_voltage_v: f64,
+    pub supply_voltage_v: f64,
+}
+
+/// The walk's motor power and energy against the ideal stride (module docs, "Power").
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PowerComparison {
+    /// Positive mechanical work at the moment arm `Σ max(T φ̇, 0) dt` per stride, J: walked.
+    pub work_j: f64,
+    /// The same for the ideal stride, J.
+    pub ideal_work_j: f64,
+    /// Peak `|T φ̇|`, W: walked and ideal.
+    pub peak_power_w: f64,
+    pub ideal_peak_power_w: f64,
+    /// Electrical energy drawn per stride (positive `V I`), J: walked, and the motor model's
+    /// prediction for the ideal trajectory.
+    pub electrical_j: f64,
+    pub ideal_electrical_j: f64,
+    /// Ideal samples beyond the MACCEPA's reach (the ideal saturates there too).
+    pub ideal_unreachable: usize,
+    /// Whether the ideal could be computed (a window with at least one stride).
+    pub valid: bool,
+}
+
+impl PowerComparison {
+    /// Walked / ideal positive work.
+    pub fn work_ratio(&self) -> f64 {
+        self.work_j / self.ideal_work_j
+    }
+    /// Walked / ideal peak mechanical power.
+    pub fn peak_power_ratio(&self) -> f64 {
+        self.peak_power_w / self.ideal_peak_power_w
+    }
+    /// Walked / predicted electrical energy.
+    pub fn electrical_ratio(&self) -> f64 {
+        self.electrical_j / self.ideal_electrical_j
+    }
+}
+
+/// Samples per stride of the ideal stride the walk's power is compared with: 1 ms bins at a 1 s
+/// stride (the controller's period), well inside the stride analysis's converged range
+/// (`ankle_core::maccepa::DEFAULT_STRIDE_SAMPLES` = 2000 agrees with 5000 to 0.2 %).
+pub const IDEAL_STRIDE_SAMPLES: usize = 1000;
+
 /// The scored run.
 #[derive(Debug, Clone, Default)]
 pub struct WalkSummary {
@@ -116,6 +197,13 @@ pub struct WalkSummary {
     pub peak_reference_nm: f64,
     pub actuator: Tracking,
     pub ankle: Tracking,
+    /// The tracking errors by true gait phase (module docs, "Tracking profile").
+    pub profile: [PhaseBin; PHASE_BINS],
+    /// Cycles the drive or the command limiter clipped (module docs, "Saturation").
+    pub saturation: Saturation,
+    /// Mechanical power and work at the moment arm, and electrical energy, against the ideal
+    /// (module docs, "Power").
+    pub power: PowerComparison,
     pub wa_lock_delay_ms_mean: f64,
     pub et_lock_pct_mean: f64,
     pub et_unlock_pct_mean: f64,
@@ -252,6 +340,167 @@ fn tracking(errors: &[f64], peak_ref: f64) -> Tracking {
     }
 }
 
+/// The bin of true phase `phase` in [0, 1) (a phase of 1 or more falls in the last bin).
+pub fn phase_bin(phase: f64) -> usize {
+    if phase.is_finite() && phase > 0.0 {
+        ((phase * PHASE_BINS as f64) as usize).min(PHASE_BINS - 1)
+    } else {
+        0
+    }
+}
+
+/// Relative tolerance of the saturation tests: a value within this fraction of its limit sits
+/// at the limit. The current clamp is exact (`|I| = I_max` to rounding); the voltage is
+/// evaluated with the motor speed at the end of the simulator's last sub-step, which has moved
+/// on from the speed the clamp used by at most `k_e Δω` (≈ 1 % of `V_s` for one 250 µs sub-step at
+/// the EC-4pole's 100 A), so 1 % counts every clamped cycle as clipped.
+pub const CLIP_TOLERANCE: f64 = 0.01;
+
+/// The drive's and the command's limits, for the saturation tests.
+#[derive(Debug, Clone, Copy)]
+struct ClipTest {
+    kt: f64,
+    r: f64,
+    current_limit_a: f64,
+    supply_v: f64,
+    command_velocity_max: f64,
+    command_step_max: f64,
+}
+
+impl ClipTest {
+    fn new(cfg: &Config) -> Self {
+        let m = crate::si::drive_from(cfg)
+            .map(|d| d.motor())
+            .unwrap_or_else(|_| cfg.motor.choice.motor());
+        Self {
+            kt: m.torque_constant_nm_per_a,
+            r: m.resistance_ohm,
+            current_limit_a: cfg.motor.choice.driver_peak_current_a(),
+            supply_v: m.supply_voltage_v,
+            command_velocity_max: cfg.limits.motor_velocity_max_rad_s,
+            command_step_max: cfg.limits.motor_accel_max_rad_s2 / cfg.sim.rate_hz,
+        }
+    }
+    /// (current clipped, voltage clipped, current A, voltage V) of a truth frame.
+    fn test(&self, t: &TruthFrame) -> (bool, bool, f64, f64) {
+        let i = t.motor_torque_nm / self.kt;
+        let v = self.r * i + self.kt * t.motor_velocity_rad_s;
+        let cur = i.abs() >= self.current_limit_a * (1.0 - 1e-9);
+        let volt = v.abs() >= self.supply_v * (1.0 - CLIP_TOLERANCE);
+        (cur, volt, i, v)
+    }
+}
+
+/// The walk's power against the ideal stride (module docs, "Power"): the walked stride averaged
+/// over the window in [`IDEAL_STRIDE_SAMPLES`] bins of true phase (ankle angle θ, and the torque
+/// the actuator must supply: the reference less the ET cable's and the parallel spring's true
+/// shares), tracked by ankle-core's stride analysis (`maccepa::Tracking`, the configured
+/// pretension), and the motor model (`motor::Drive::trajectory`) on that ideal.
+fn power_comparison(
+    cfg: &Config,
+    win: &[&TruthFrame],
+    strides: f64,
+    stride_s: f64,
+) -> PowerComparison {
+    use ankle_core::interp::PeriodicSpline;
+    use ankle_core::maccepa::{Tracking as Stride, TrackingInput};
+    let mut out = PowerComparison::default();
+    if win.len() < 2 || !(stride_s > 0.0) {
+        return out;
+    }
+    // The walked stride: positive work T φ̇ at the moment arm, and peak |T φ̇|.
+    let (mut work, mut peak) = (0.0f64, 0.0f64);
+    for w in win.windows(2) {
+        if w[1].seq != w[0].seq + 1 {
+            continue;
+        }
+        let dt = (w[1].t_ns.saturating_sub(w[0].t_ns)) as f64 * 1e-9;
+        if !(dt > 0.0) {
+            continue;
+        }
+        let phi_dot = (w[1].moment_arm_angle_rad - w[0].moment_arm_angle_rad) / dt;
+        let p = 0.5 * (w[0].actuator_torque_nm + w[1].actuator_torque_nm) * phi_dot;
+        work += p.max(0.0) * dt;
+        peak = peak.max(p.abs());
+    }
+    out.work_j = work / strides;
+    out.peak_power_w = peak;
+    // The ideal: the mean stride by phase.
+    let n = IDEAL_STRIDE_SAMPLES;
+    let (mut theta, mut tau, mut count) = (vec![0.0; n], vec![0.0; n], vec![0usize; n]);
+    for t in win {
+        let b = ((t.phase * n as f64) as usize).min(n - 1);
+        theta[b] += t.ankle_angle_rad;
+        tau[b] += t.reference_torque_nm - (t.ankle_torque_nm - t.actuator_torque_nm);
+        count[b] += 1;
+    }
+    if count.contains(&0) {
+        return out;
+    }
+    for b in 0..n {
+        theta[b] /= count[b] as f64;
+        tau[b] /= count[b] as f64;
+    }
+    let time: Vec<f64> = (0..n).map(|b| stride_s * (b as f64 + 0.5) / n as f64).collect();
+    let weights = vec![stride_s / n as f64; n];
+    let Ok(theta_sp) = PeriodicSpline::new(&time, &theta, stride_s) else { return out };
+    let theta_dot: Vec<f64> = time.iter().map(|&x| theta_sp.eval_with_slope(x).1).collect();
+    let Ok(at) = crate::si::maccepa_from(cfg) else { return out };
+    let inp = TrackingInput {
+        time_s: &time,
+        stride_s,
+        theta_rad: &theta,
+        theta_velocity_rad_s: &theta_dot,
+        torque_nm: &tau,
+        weights_s: &weights,
+    };
+    let Ok(ideal) = Stride::track(&at, &inp) else { return out };
+    out.ideal_work_j = ideal.positive_energy_j;
+    out.ideal_peak_power_w = ideal.peak_power_w;
+    out.ideal_unreachable = ideal.unreachable_samples;
+    let Ok(v_sp) = PeriodicSpline::new(&time, &ideal.phi_velocity_rad_s, stride_s) else {
+        return out;
+    };
+    let accel: Vec<f64> = time.iter().map(|&x| v_sp.eval_with_slope(x).1).collect();
+    let Ok(drive) = crate::si::drive_from(cfg) else { return out };
+    let Ok(traj) = drive.trajectory(&ideal.phi_velocity_rad_s, &ideal.torque_nm, &accel, &weights)
+    else {
+        return out;
+    };
+    out.ideal_electrical_j = traj.electrical_energy_j;
+    out.valid = true;
+    out
+}
+
+/// Runs the controller and the simulator in one process with the sensor-triggered cycle's
+/// one-period pipeline as the driver has it: at each tick the driver samples (frame `k`), the
+/// controller steps on that frame, and the driver applies its command for the physics of the
+/// period that follows (`k → k+1`), so every command acts within the period of its sample.
+/// Walks `strides` after the warm-up stride, deterministic (the configuration's seed), faster
+/// than real time; the recording scores with [`score`] like a process walk's (no timing figures).
+pub fn record_in_process(cfg: &Config, strides: u64) -> anyhow::Result<Recording> {
+    let mut ctl = crate::controller::Controller::new(cfg)?;
+    let mut sim = crate::sim::Simulator::new(cfg)?;
+    let period = (1e9 / cfg.sim.rate_hz) as u64;
+    // A generous bound: standing, then every stride at its longest (+50 %).
+    let max_cycles = ((cfg.sim.stand_s + 1.5 * (strides + 2) as f64 * cfg.sim.stride_s)
+        * cfg.sim.rate_hz) as u64;
+    let mut rec = Recording::default();
+    for k in 1..=max_cycles {
+        let t = k * period;
+        let out = sim.step(t);
+        let (cmd, st) = ctl.step(t, &out.sensor);
+        sim.command(&cmd);
+        rec.truth.push(out.truth);
+        rec.status.push(st);
+        rec.commands.push(cmd);
+        if sim.strides() > strides {
+            break;
+        }
+    }
+    Ok(rec)
+}
+
 /// Scores a recording (module docs).
 pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     let mut s = WalkSummary {
@@ -325,7 +574,13 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     let mut n = 0usize;
     let mut act_err = Vec::new();
     let mut ankle_err = Vec::new();
+    let mut bin_act: [Vec<f64>; PHASE_BINS] = Default::default();
+    let mut bin_ankle: [Vec<f64>; PHASE_BINS] = Default::default();
     let mut peak_ref = 0.0f64;
+    let clip = ClipTest::new(cfg);
+    let cmd_by_seq: HashMap<u64, usize> =
+        rec.commands.iter().enumerate().map(|(i, c)| (c.seq, i)).collect();
+    let mut clipped_strides = std::collections::BTreeSet::new();
     for st in &rec.status {
         let Some(&i) = by_seq.get(&st.sensor_seq) else { continue };
         let tr = &truth[i];
@@ -337,8 +592,42 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
             agree += 1;
         }
         if st.mode == mode::RUNNING {
-            act_err.push(tr.actuator_torque_nm - st.actuator_torque_nm);
-            ankle_err.push(tr.ankle_torque_nm - tr.reference_torque_nm);
+            let (ea, ek) = (
+                tr.actuator_torque_nm - st.actuator_torque_nm,
+                tr.ankle_torque_nm - tr.reference_torque_nm,
+            );
+            act_err.push(ea);
+            ankle_err.push(ek);
+            let b = phase_bin(tr.phase);
+            bin_act[b].push(ea);
+            bin_ankle[b].push(ek);
+            // Saturation: the drive at the truth frame answering this cycle's command (the next
+            // sample), and the command itself.
+            let sat = &mut s.saturation;
+            sat.cycles += 1;
+            if let Some(next) = by_seq.get(&(st.sensor_seq + 1)).map(|&j| &truth[j]) {
+                let (cur, volt, i_a, v_v) = clip.test(next);
+                sat.peak_current_a = sat.peak_current_a.max(i_a.abs());
+                sat.peak_voltage_v = sat.peak_voltage_v.max(v_v.abs());
+                sat.current += cur as usize;
+                sat.voltage += volt as usize;
+                if cur || volt {
+                    s.profile[b].clipped += 1;
+                    clipped_strides.insert(tr.strides);
+                }
+            }
+            if let Some(&c) = cmd_by_seq.get(&st.seq) {
+                let w = rec.commands[c].motor_velocity_rad_s;
+                if w.abs() >= clip.command_velocity_max * (1.0 - CLIP_TOLERANCE) {
+                    sat.command_velocity += 1;
+                }
+                if let Some(&p) = cmd_by_seq.get(&(st.seq - 1))
+                    && (w - rec.commands[p].motor_velocity_rad_s).abs()
+                        >= clip.command_step_max * (1.0 - CLIP_TOLERANCE)
+                {
+                    sat.command_rate += 1;
+                }
+            }
         }
         s.stride_estimate_s = st.stride_s;
     }
@@ -347,8 +636,17 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     }
     s.peak_reference_nm = peak_ref;
     s.state_agreement = if n > 0 { agree as f64 / n as f64 } else { 0.0 };
-    s.actuator = tracking(&act_err, peak_ref.max(MIN_PEAK_REFERENCE_NM));
-    s.ankle = tracking(&ankle_err, peak_ref.max(MIN_PEAK_REFERENCE_NM));
+    let pr = peak_ref.max(MIN_PEAK_REFERENCE_NM);
+    s.actuator = tracking(&act_err, pr);
+    s.ankle = tracking(&ankle_err, pr);
+    for (b, bin) in s.profile.iter_mut().enumerate() {
+        bin.cycles = bin_act[b].len();
+        bin.actuator = tracking(&bin_act[b], pr);
+        bin.ankle = tracking(&bin_ankle[b], pr);
+    }
+    s.saturation.strides_clipped = clipped_strides.len();
+    s.saturation.current_limit_a = clip.current_limit_a;
+    s.saturation.supply_voltage_v = clip.supply_v;
 
     // Motor energy and power, stride times, lock timing.
     let dt = 1.0 / cfg.sim.rate_hz;
@@ -363,6 +661,8 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     if !strides.is_empty() {
         s.stride_true_mean_s = strides.iter().sum::<f64>() / strides.len() as f64;
     }
+    s.power = power_comparison(cfg, &win, strides_in_win, s.stride_true_mean_s);
+    s.power.electrical_j = s.motor_energy_j_per_stride;
     let mut wa_delays = Vec::new();
     let mut et_on = Vec::new();
     let mut et_off = Vec::new();
@@ -497,6 +797,67 @@ impl fmt::Display for WalkSummary {
             "ankle torque vs reference at the true phase: RMS {:.2} N·m ({:.1} %), peak {:.2} N·m ({:.1} %)",
             self.ankle.rms_nm, self.ankle.rms_pct, self.ankle.peak_nm, self.ankle.peak_pct
         )?;
+        writeln!(
+            f,
+            "tracking by gait phase (RMS / peak, % of peak torque; cycles clipped by the drive):"
+        )?;
+        for (b, bin) in self.profile.iter().enumerate() {
+            writeln!(
+                f,
+                "  {:>3}–{:<3}%: actuator {:5.1} / {:5.1}, ankle {:5.1} / {:5.1}; clipped {} of {}",
+                10 * b,
+                10 * (b + 1),
+                bin.actuator.rms_pct,
+                bin.actuator.peak_pct,
+                bin.ankle.rms_pct,
+                bin.ankle.peak_pct,
+                bin.clipped,
+                bin.cycles
+            )?;
+        }
+        let sat = &self.saturation;
+        writeln!(
+            f,
+            "saturation: of {} running cycles, the driver's current limit ({:.0} A) clipped {} and the \
+             supply ({:.0} V, the speed limit) {} (peaks {:.1} A, {:.1} V), in {} of {} strides; \
+             the command's velocity limit held {}, its rate limit {}",
+            sat.cycles,
+            sat.current_limit_a,
+            sat.current,
+            sat.supply_voltage_v,
+            sat.voltage,
+            sat.peak_current_a,
+            sat.peak_voltage_v,
+            sat.strides_clipped,
+            self.strides_scored,
+            sat.command_velocity,
+            sat.command_rate
+        )?;
+        let pw = &self.power;
+        if pw.valid {
+            writeln!(
+                f,
+                "power vs the ideal stride: work at the moment arm {:.1} J vs {:.1} J per stride \
+                 ({:.2}×), peak {:.0} W vs {:.0} W ({:.2}×); electrical {:.1} J vs {:.1} J predicted \
+                 ({:.2}×){}",
+                pw.work_j,
+                pw.ideal_work_j,
+                pw.work_ratio(),
+                pw.peak_power_w,
+                pw.ideal_peak_power_w,
+                pw.peak_power_ratio(),
+                pw.electrical_j,
+                pw.ideal_electrical_j,
+                pw.electrical_ratio(),
+                if pw.ideal_unreachable > 0 {
+                    format!(" ({} ideal samples beyond the MACCEPA's reach)", pw.ideal_unreachable)
+                } else {
+                    String::new()
+                }
+            )?;
+        } else {
+            writeln!(f, "power vs the ideal stride: not enough strides scored")?;
+        }
         writeln!(
             f,
             "motor: {:.1} J per stride drawn, peak mechanical power {:.1} W, peak electrical power {:.1} W",

@@ -1,0 +1,55 @@
+//! Torque tracking and power of the controller on the simulated prosthesis, in process, with the
+//! sensor-triggered cycle's one-period pipeline (`walk::record_in_process`): 20 strides walked
+//! after the warm-up, fixed seed, embedded default gait.
+
+use ankled::cli::{Override, load_config};
+use ankled::walk::{WalkSummary, record_in_process, score};
+
+fn walk(motor: &str, strides: u64) -> WalkSummary {
+    let cfg = load_config(None, &[Override::Motor(motor.into())]).unwrap();
+    let rec = record_in_process(&cfg, strides).unwrap();
+    score(&rec, &cfg)
+}
+
+#[test]
+#[ignore]
+fn print_figures() {
+    let extra = std::env::var("EXTRA").unwrap_or_default().replace("\\n", "\n");
+    for m in ["ec4pole30_14", "re30_86"] {
+        let c: ankled::config::MotorChoice = m.parse().unwrap();
+        let text =
+            format!("[motor]\nchoice = \"{m}\"\n{}{extra}\n", ankled::sim::motor_limits_toml(c));
+        let cfg = ankled::config::Config::from_toml_str(&text).unwrap();
+        let rec = record_in_process(&cfg, 20).unwrap();
+        let s = score(&rec, &cfg);
+        println!("{s}\n");
+    }
+}
+
+#[test]
+#[ignore]
+fn dump() {
+    let m = std::env::var("MOTOR").unwrap_or("ec4pole30_14".into());
+    let cfg = load_config(None, &[Override::Motor(m)]).unwrap();
+    let rec = record_in_process(&cfg, 4).unwrap();
+    let mut out =
+        String::from("k,phase,ref,tau_et,demand,actual,et_cmd,et_state,wcmd,w,i,phi_sp,phi\n");
+    for (k, ((t, st), c)) in rec.truth.iter().zip(&rec.status).zip(&rec.commands).enumerate() {
+        out += &format!(
+            "{k},{:.4},{:.2},{:.2},{:.2},{:.2},{},{},{:.1},{:.1},{:.2},{:.4},{:.4}\n",
+            t.phase,
+            t.reference_torque_nm,
+            t.ankle_torque_nm - t.actuator_torque_nm,
+            st.actuator_torque_nm,
+            t.actuator_torque_nm,
+            c.et_lock_cmd,
+            t.et_lock_state,
+            c.motor_velocity_rad_s,
+            t.motor_velocity_rad_s,
+            t.motor_torque_nm,
+            st.moment_arm_setpoint_rad,
+            t.moment_arm_angle_rad
+        );
+    }
+    std::fs::write("/tmp/tracking_dump.csv", out).unwrap();
+}
