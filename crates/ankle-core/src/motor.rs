@@ -205,7 +205,7 @@ impl SampleLimits {
 }
 
 /// One limit checked over a trajectory: the demand, the limit, and whether it fits.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Limit {
     /// The trajectory's demand (peak or RMS), in the limit's unit.
     pub demand: f64,

@@ -156,6 +156,13 @@ pub struct PowerComparison {
     pub ideal_electrical_j: f64,
     /// Ideal samples beyond the MACCEPA's reach (the ideal saturates there too).
     pub ideal_unreachable: usize,
+    /// What the ideal trajectory asks of the motor model against its limits: peak and RMS
+    /// current (A), peak shaft speed (rad/s), peak voltage (V). A demand above its limit means
+    /// the drive cannot deliver the ideal stride (and the electrical prediction assumes it can).
+    pub ideal_peak_current: ankle_core::motor::Limit,
+    pub ideal_rms_current: ankle_core::motor::Limit,
+    pub ideal_peak_speed: ankle_core::motor::Limit,
+    pub ideal_peak_voltage: ankle_core::motor::Limit,
     /// Whether the ideal could be computed (a window with at least one stride).
     pub valid: bool,
 }
@@ -179,6 +186,10 @@ impl PowerComparison {
 /// stride (the controller's period), well inside the stride analysis's converged range
 /// (`ankle_core::maccepa::DEFAULT_STRIDE_SAMPLES` = 2000 agrees with 5000 to 0.2 %).
 pub const IDEAL_STRIDE_SAMPLES: usize = 1000;
+
+/// The ET release in the ideal stride ends where the mean passive share falls by less than this
+/// per bin, N·m (well below the ≈ 10 N·m per bin of the release step).
+pub const RELEASE_SETTLED_NM: f64 = 0.5;
 
 /// The scored run.
 #[derive(Debug, Clone, Default)]
@@ -402,8 +413,6 @@ fn power_comparison(
     strides: f64,
     stride_s: f64,
 ) -> PowerComparison {
-    use ankle_core::interp::PeriodicSpline;
-    use ankle_core::maccepa::{Tracking as Stride, TrackingInput};
     let mut out = PowerComparison::default();
     if win.len() < 2 || !(stride_s > 0.0) {
         return out;
@@ -425,27 +434,84 @@ fn power_comparison(
     }
     out.work_j = work / strides;
     out.peak_power_w = peak;
-    // The ideal: the mean stride by phase.
+    let Some((ideal, traj)) = ideal_stride(cfg, win, stride_s) else { return out };
+    out.ideal_work_j = ideal.positive_energy_j;
+    out.ideal_peak_power_w = ideal.peak_power_w;
+    out.ideal_unreachable = ideal.unreachable_samples;
+    out.ideal_electrical_j = traj.electrical_energy_j;
+    out.ideal_peak_current = traj.peak_current;
+    out.ideal_rms_current = traj.rms_current;
+    out.ideal_peak_speed = traj.peak_speed;
+    out.ideal_peak_voltage = traj.peak_voltage;
+    out.valid = true;
+    out
+}
+
+/// The ideal stride of a scoring window ([`power_comparison`]): ankle-core's stride analysis
+/// on the window's mean stride ([`IDEAL_STRIDE_SAMPLES`] bins of true phase; `None` if a bin is
+/// empty), the ET cable's release ramped over the pawl's latency as knee-core's stride analysis
+/// has it, and the motor model on it.
+pub fn ideal_stride(
+    cfg: &Config,
+    win: &[&TruthFrame],
+    stride_s: f64,
+) -> Option<(ankle_core::maccepa::Tracking, ankle_core::motor::MotorTrajectory)> {
+    use ankle_core::interp::PeriodicSpline;
+    use ankle_core::maccepa::{Tracking as Stride, TrackingInput};
     let n = IDEAL_STRIDE_SAMPLES;
-    let (mut theta, mut tau, mut count) = (vec![0.0; n], vec![0.0; n], vec![0usize; n]);
+    let (mut theta, mut reference, mut share, mut count) =
+        (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0usize; n]);
     for t in win {
         let b = ((t.phase * n as f64) as usize).min(n - 1);
         theta[b] += t.ankle_angle_rad;
-        tau[b] += t.reference_torque_nm - (t.ankle_torque_nm - t.actuator_torque_nm);
+        reference[b] += t.reference_torque_nm;
+        share[b] += t.ankle_torque_nm - t.actuator_torque_nm;
         count[b] += 1;
     }
-    if count.contains(&0) {
-        return out;
+    if count.contains(&0) || !(stride_s > 0.0) {
+        return None;
     }
     for b in 0..n {
-        theta[b] /= count[b] as f64;
-        tau[b] /= count[b] as f64;
+        let c = count[b] as f64;
+        theta[b] /= c;
+        reference[b] /= c;
+        share[b] /= c;
     }
+    // The pawl lets go at once in the simulator, a step the lever cannot follow; the stride
+    // analysis (knee-core's energy transfer) unloads the cable over the servo latency instead:
+    // the largest one-bin drop of the passive share is ramped over `sim.lock_latency_ms`.
+    let drop = (0..n)
+        .map(|b| (b, share[b].abs() - share[(b + 1) % n].abs()))
+        .max_by(|x, y| x.1.total_cmp(&y.1));
+    let ramp = ((cfg.sim.lock_latency_ms * 1e-3 / stride_s) * n as f64).round() as usize;
+    if let Some((b0, d)) = drop
+        && d > 0.0
+        && ramp > 1
+    {
+        // The whole drop: back to where |share| stops rising, on to where it stops falling
+        // (by more than RELEASE_SETTLED_NM a bin).
+        let m = |b: usize| share[b % n].abs();
+        let mut start = b0 + n;
+        while start > b0 && m(start - 1) > m(start) {
+            start -= 1;
+        }
+        let mut fall_end = b0 + n + 1;
+        while fall_end < b0 + 2 * n && m(fall_end + 1) < m(fall_end) - RELEASE_SETTLED_NM {
+            fall_end += 1;
+        }
+        let end = (start + ramp + 1).max(fall_end + 1);
+        let (from, to) = (share[start % n], share[end % n]);
+        let len = (end - start) as f64;
+        for b in start + 1..end {
+            share[b % n] = from + (to - from) * (b - start) as f64 / len;
+        }
+    }
+    let tau: Vec<f64> = reference.iter().zip(&share).map(|(r, e)| r - e).collect();
     let time: Vec<f64> = (0..n).map(|b| stride_s * (b as f64 + 0.5) / n as f64).collect();
     let weights = vec![stride_s / n as f64; n];
-    let Ok(theta_sp) = PeriodicSpline::new(&time, &theta, stride_s) else { return out };
+    let theta_sp = PeriodicSpline::new(&time, &theta, stride_s).ok()?;
     let theta_dot: Vec<f64> = time.iter().map(|&x| theta_sp.eval_with_slope(x).1).collect();
-    let Ok(at) = crate::si::maccepa_from(cfg) else { return out };
+    let at = crate::si::maccepa_from(cfg).ok()?;
     let inp = TrackingInput {
         time_s: &time,
         stride_s,
@@ -454,22 +520,13 @@ fn power_comparison(
         torque_nm: &tau,
         weights_s: &weights,
     };
-    let Ok(ideal) = Stride::track(&at, &inp) else { return out };
-    out.ideal_work_j = ideal.positive_energy_j;
-    out.ideal_peak_power_w = ideal.peak_power_w;
-    out.ideal_unreachable = ideal.unreachable_samples;
-    let Ok(v_sp) = PeriodicSpline::new(&time, &ideal.phi_velocity_rad_s, stride_s) else {
-        return out;
-    };
+    let ideal = Stride::track(&at, &inp).ok()?;
+    let v_sp = PeriodicSpline::new(&time, &ideal.phi_velocity_rad_s, stride_s).ok()?;
     let accel: Vec<f64> = time.iter().map(|&x| v_sp.eval_with_slope(x).1).collect();
-    let Ok(drive) = crate::si::drive_from(cfg) else { return out };
-    let Ok(traj) = drive.trajectory(&ideal.phi_velocity_rad_s, &ideal.torque_nm, &accel, &weights)
-    else {
-        return out;
-    };
-    out.ideal_electrical_j = traj.electrical_energy_j;
-    out.valid = true;
-    out
+    let drive = crate::si::drive_from(cfg).ok()?;
+    let traj =
+        drive.trajectory(&ideal.phi_velocity_rad_s, &ideal.torque_nm, &accel, &weights).ok()?;
+    Some((ideal, traj))
 }
 
 /// Runs the controller and the simulator in one process with the sensor-triggered cycle's
@@ -853,6 +910,31 @@ impl fmt::Display for WalkSummary {
                     format!(" ({} ideal samples beyond the MACCEPA's reach)", pw.ideal_unreachable)
                 } else {
                     String::new()
+                }
+            )?;
+            let lim = |l: &ankle_core::motor::Limit| {
+                format!("{:.1}/{:.1}{}", l.demand, l.limit, if l.ok() { "" } else { " OVER" })
+            };
+            writeln!(
+                f,
+                "ideal stride on the motor model: peak current {} A, RMS current {} A, speed {} \
+                 rad/s, voltage {} V{}",
+                lim(&pw.ideal_peak_current),
+                lim(&pw.ideal_rms_current),
+                lim(&pw.ideal_peak_speed),
+                lim(&pw.ideal_peak_voltage),
+                if [
+                    pw.ideal_peak_current,
+                    pw.ideal_rms_current,
+                    pw.ideal_peak_speed,
+                    pw.ideal_peak_voltage
+                ]
+                .iter()
+                .all(|l| l.ok())
+                {
+                    ": within its limits"
+                } else {
+                    ": the drive cannot deliver the ideal stride within its limits"
                 }
             )?;
         } else {

@@ -53,3 +53,27 @@ fn dump() {
     }
     std::fs::write("/tmp/tracking_dump.csv", out).unwrap();
 }
+
+#[test]
+#[ignore]
+fn ideal_dump() {
+    let m = std::env::var("MOTOR").unwrap_or("ec4pole30_14".into());
+    let cfg = load_config(None, &[Override::Motor(m)]).unwrap();
+    let rec = record_in_process(&cfg, 20).unwrap();
+    let s = score(&rec, &cfg);
+    let t0 = rec.truth.iter().position(|t| t.strides == 1).unwrap();
+    let win: Vec<_> = rec.truth[t0..].iter().filter(|t| t.strides < 21).collect();
+    let (ideal, traj) = ankled::walk::ideal_stride(&cfg, &win, s.stride_true_mean_s).unwrap();
+    let mut out = String::from("b,tau,phi,phidot,power,elec\n");
+    for b in 0..ideal.torque_nm.len() {
+        out += &format!(
+            "{b},{:.2},{:.4},{:.3},{:.1},{:.1}\n",
+            ideal.torque_nm[b],
+            ideal.phi_rad[b],
+            ideal.phi_velocity_rad_s[b],
+            ideal.power_w[b],
+            traj.samples[b].electrical_power_w
+        );
+    }
+    std::fs::write("/tmp/ideal_dump.csv", out).unwrap();
+}
