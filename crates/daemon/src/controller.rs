@@ -16,7 +16,9 @@
 //!    user's mass (N·m), `f` the configured fraction, `s` the fade factor (1, or falling to 0
 //!    after SIGTERM). The actuator supplies `τ_a = τ_d − τ_ET − τ_p`, where `τ_ET` is the ET
 //!    cable's ankle torque (knee-core [`EtCable::state`], from the measured lock state and the
-//!    angles at engagement; ≤ 0) and `τ_p = −Σᵢ₌₀ⁿ kᵢ θⁱ` a parallel spring's (Realmuto Eq. 4,
+//!    angles at engagement; ≤ 0; across a release the controller commands it is handed over
+//!    to the actuator over twice the measured pawl latency, [`EtRelease`]) and
+//!    `τ_p = −Σᵢ₌₀ⁿ kᵢ θⁱ` a parallel spring's (Realmuto Eq. 4,
 //!    ankle-core [`ParallelSpring::torque_nm`]) where configured. `|τ_a|` is limited to `limits.torque_max_nm`.
 //! 5. **MACCEPA inverse** (ankle-core [`MaccepaAt::inverse`]): `α* = T⁻¹(τ_a, P)` on the rising
 //!    branch (Flynn Eqs 1–3). Beyond the reach, `α*` is clipped to `±α*_peak` and flagged; past
@@ -204,6 +206,113 @@ impl PositionPid {
     }
 }
 
+/// The hand-over of the ET cable's ankle torque to the actuator across a release the
+/// controller commands (module docs, stage 4).
+///
+/// The pawl lets go a servo latency `L` after the unlock command, and the cable's torque
+/// `τ_ET` (tens of N·m just after toe-off, when the flexing knee still stretches the cable)
+/// vanishes in one step. Compensating it fully until the release and not at all after it asks
+/// the lever for a step `Δα` it cannot make in one period, and the actuator's error at the
+/// release is the whole `|τ_ET|`. Instead, from the unlock command at `t_c`, the share the
+/// demand leaves out is `w τ_ET` with `w = clamp(1 − (t − t_c)/(2L̂), 0, 1)`: half at the
+/// expected release, then (the pawl open, `τ_ET` frozen at its last locked value) down to 0 at
+/// `2L̂`. The demand stays continuous, and the ankle torque's error around the release is at
+/// most about `|τ_ET|/2` either side of it instead of `|τ_ET|` after it.
+///
+/// `L̂` is measured, not configured: the time from each lock or unlock command to the measured
+/// lock state following it (the same servo moves the pawl both ways; the first engagement, in
+/// mid-stance, comes before the first release), averaged with gain [`ET_LATENCY_GAIN`]. Before
+/// any has been seen, and for a release the controller did not command (the pawl's own
+/// knee-angle release), the share is the live `τ_ET` (full compensation until the release).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EtRelease {
+    /// Time of the unlock command while the pawl was locked, s.
+    commanded_s: Option<f64>,
+    /// The last locked-cable torque, frozen when the pawl opened within a hand-over, N·m.
+    frozen_nm: Option<f64>,
+    /// The measured latency estimate `L̂`, s.
+    latency_s: Option<f64>,
+    /// Time of the lock command while the pawl was open, s (the engagement's latency is the
+    /// same servo's: the first estimate of `L̂` comes from the first engagement).
+    lock_commanded_s: Option<f64>,
+    /// The last cycle's measured lock state and locked-cable torque.
+    was_locked: bool,
+    last_live_nm: f64,
+}
+
+/// Gain of the ET pawl latency estimate `L̂ ← L̂ + g (L_meas − L̂)` ([`EtRelease`]).
+pub const ET_LATENCY_GAIN: f64 = 0.5;
+
+/// A measured pawl latency above this, s, is not a latency (the pawl released on its own
+/// much later): not learned.
+pub const ET_LATENCY_MAX_S: f64 = 0.2;
+
+impl EtRelease {
+    /// One measured servo latency, s (ignored outside `[0, ET_LATENCY_MAX_S]`).
+    fn learn(&mut self, meas: f64) {
+        if (0.0..=ET_LATENCY_MAX_S).contains(&meas) {
+            self.latency_s = Some(match self.latency_s {
+                Some(l) => l + ET_LATENCY_GAIN * (meas - l),
+                None => meas,
+            });
+        }
+    }
+
+    /// The pawl latency estimate `L̂`, s (`None` before the first engagement or release).
+    pub fn latency_s(&self) -> Option<f64> {
+        self.latency_s
+    }
+
+    /// The share (N·m, ≤ 0) for this cycle: `locked` the measured pawl state, `et_cmd` this
+    /// cycle's lock command, `live` the cable's model torque (0 when open), `t_s` the time.
+    pub fn share(&mut self, locked: bool, et_cmd: bool, live: f64, t_s: f64) -> f64 {
+        if et_cmd {
+            // (Re)locking: no hand-over.
+            self.commanded_s = None;
+            self.frozen_nm = None;
+            if !locked && self.lock_commanded_s.is_none() {
+                self.lock_commanded_s = Some(t_s);
+            }
+        } else {
+            self.lock_commanded_s = None;
+            if locked && self.commanded_s.is_none() {
+                self.commanded_s = Some(t_s);
+            }
+        }
+        if !self.was_locked
+            && locked
+            && let Some(t_c) = self.lock_commanded_s.take()
+        {
+            self.learn(t_s - t_c);
+        }
+        if self.was_locked && !locked {
+            if let Some(t_c) = self.commanded_s {
+                self.learn(t_s - t_c);
+            }
+            self.frozen_nm = Some(self.last_live_nm);
+        }
+        self.was_locked = locked;
+        if locked {
+            self.last_live_nm = live;
+        }
+        let (Some(t_c), Some(l)) = (self.commanded_s, self.latency_s) else {
+            // No hand-over: the live torque (0 once open).
+            self.frozen_nm = None;
+            if !locked {
+                self.commanded_s = None;
+            }
+            return live;
+        };
+        let w = if l > 0.0 { (1.0 - (t_s - t_c) / (2.0 * l)).clamp(0.0, 1.0) } else { 0.0 };
+        let base = if locked { live } else { self.frozen_nm.unwrap_or(0.0) };
+        if !locked && w == 0.0 {
+            self.commanded_s = None;
+            self.frozen_nm = None;
+        }
+        w * base
+    }
+}
+
 /// SI parameters derived once from the configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Params {
@@ -238,6 +347,8 @@ pub struct Controller {
     limiter: SetpointLimiter,
     unreachable_run: u32,
     et_lock_angles: Option<(f64, f64)>,
+    /// The ET release hand-over (module docs, stage 4).
+    et_release: EtRelease,
     fade_start_ns: Option<u64>,
     forced_stop: bool,
     finished: bool,
@@ -312,6 +423,7 @@ impl Controller {
             limiter: SetpointLimiter::new(command_limits_from(cfg)),
             unreachable_run: 0,
             et_lock_angles: None,
+            et_release: EtRelease::default(),
             fade_start_ns: None,
             forced_stop: false,
             finished: false,
@@ -461,7 +573,7 @@ impl Controller {
         };
         // A frame that failed its checks contributes nothing (its values may be NaN).
         let (tau_et, tau_p) = if usable {
-            (self.et_share(s), self.parallel_torque(s.ankle_angle_rad))
+            (self.et_share(s, locks.et_lock, t_s), self.parallel_torque(s.ankle_angle_rad))
         } else {
             (0.0, 0.0)
         };
@@ -558,16 +670,22 @@ impl Controller {
         (cmd, status)
     }
 
-    /// The ET cable's ankle torque (≤ 0) from the measured lock state.
-    fn et_share(&mut self, s: &SensorFrame) -> f64 {
+    /// The ET cable's ankle torque (≤ 0) the actuator's demand leaves out: the cable's model
+    /// torque from the measured lock state, handed over to the actuator across a commanded
+    /// release (module docs, stage 4; [`EtRelease`]).
+    fn et_share(&mut self, s: &SensorFrame, et_cmd: bool, t_s: f64) -> f64 {
         let Some(c) = self.et else { return 0.0 };
-        if s.et_lock_state != lock::LOCKED {
+        let locked = s.et_lock_state == lock::LOCKED;
+        let live = if locked {
+            let (k0, a0) =
+                *self.et_lock_angles.get_or_insert((s.knee_angle_rad, s.ankle_angle_rad));
+            let t = c.state(s.knee_angle_rad, s.ankle_angle_rad, k0, a0).ankle_torque_nm;
+            if t.is_finite() { t } else { 0.0 }
+        } else {
             self.et_lock_angles = None;
-            return 0.0;
-        }
-        let (k0, a0) = *self.et_lock_angles.get_or_insert((s.knee_angle_rad, s.ankle_angle_rad));
-        let t = c.state(s.knee_angle_rad, s.ankle_angle_rad, k0, a0).ankle_torque_nm;
-        if t.is_finite() { t } else { 0.0 }
+            0.0
+        };
+        self.et_release.share(locked, et_cmd, live, t_s)
     }
 
     /// Parallel spring torque `T_p = −Σ kᵢ θⁱ` (Realmuto Eq. 4, ankle-core), N·m.

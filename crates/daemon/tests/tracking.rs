@@ -77,3 +77,31 @@ fn ideal_dump() {
     }
     std::fs::write("/tmp/ideal_dump.csv", out).unwrap();
 }
+
+#[test]
+#[ignore]
+fn per_stride() {
+    let m = std::env::var("MOTOR").unwrap_or("ec4pole30_14".into());
+    let cfg = load_config(None, &[Override::Motor(m)]).unwrap();
+    let rec = record_in_process(&cfg, 20).unwrap();
+    let mut peak = vec![(0.0f64, 0.0f64, 0.0f64, 0.0f64); 22];
+    for (t, st) in rec.truth.iter().zip(&rec.status) {
+        let e = (t.ankle_torque_nm - t.reference_torque_nm).abs();
+        let a = (t.actuator_torque_nm - st.actuator_torque_nm).abs();
+        let p = &mut peak[t.strides as usize];
+        if e > p.0 {
+            p.0 = e;
+            p.1 = t.phase;
+        }
+        if a > p.2 {
+            p.2 = a;
+            p.3 = t.phase;
+        }
+    }
+    for (i, p) in peak.iter().enumerate() {
+        println!(
+            "stride {i}: ankle peak {:.1} at {:.3}, actuator peak {:.1} at {:.3}",
+            p.0, p.1, p.2, p.3
+        );
+    }
+}
