@@ -1,9 +1,13 @@
 //! The controller replayed over walks recorded by the real processes (`tests/fixtures/`), with
 //! the configuration stored in each file.
 //!
-//! * The fixtures recorded at `7211d1d` (protocol version 2) must reproduce the recorded commands
+//! * The fixtures recorded at `2b09a7b` (protocol version 2) must reproduce the recorded commands
 //!   bit for bit: a structural change to the daemon that alters what the motor is told fails
-//!   here.
+//!   here. They replace the `7211d1d` recordings, on purpose: the controller now hands the ET
+//!   cable's torque over to the actuator across a commanded release (`controller::EtRelease`);
+//!   replayed by the new controller the `7211d1d` files differed from cycle 2073 (default) and
+//!   2068 (EC-4pole 14:1), the first ET release of the first walked stride, in the moment-arm
+//!   set-point and the motor velocity, and nowhere before it.
 //! * The fixtures recorded at `0eb8d07` (protocol version 1: 616-byte sensor frames, no epoch),
 //!   before the rooms refactor, are the old-version test: they must still read and replay to the
 //!   end. Their commands were bit-exact through every structural change; they stopped being so,
@@ -32,15 +36,15 @@ fn replayed(name: &str, min_cycles: usize) -> ReplayReport {
 }
 
 #[test]
-fn the_default_walk_recorded_at_7211d1d_replays_bit_for_bit() {
-    let rep = replayed("walk-7211d1d-default.mcap", 3529);
+fn the_default_walk_recorded_at_2b09a7b_replays_bit_for_bit() {
+    let rep = replayed("walk-2b09a7b-default.mcap", 3633);
     assert!(rep.bit_exact(), "{}", rep.text());
     assert_eq!(rep.recorded_version, 2);
 }
 
 #[test]
-fn the_ec4pole30_14_walk_recorded_at_7211d1d_replays_bit_for_bit() {
-    let rep = replayed("walk-7211d1d-ec4pole30_14.mcap", 3528);
+fn the_ec4pole30_14_walk_recorded_at_2b09a7b_replays_bit_for_bit() {
+    let rep = replayed("walk-2b09a7b-ec4pole30_14.mcap", 3507);
     assert!(rep.bit_exact(), "{}", rep.text());
     assert_eq!(rep.recorded_version, 2);
 }
