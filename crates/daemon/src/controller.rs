@@ -222,8 +222,9 @@ impl PositionPid {
 /// `L̂` is measured, not configured: the time from each lock or unlock command to the measured
 /// lock state following it (the same servo moves the pawl both ways; the first engagement, in
 /// mid-stance, comes before the first release), averaged with gain [`ET_LATENCY_GAIN`]. Before
-/// any has been seen, and for a release the controller did not command (the pawl's own
-/// knee-angle release), the share is the live `τ_ET` (full compensation until the release).
+/// any has been seen the share is the live `τ_ET` (full compensation) until the release, which
+/// measures `L̂` and starts the hand-over there; a release the controller did not command (the
+/// pawl's own knee-angle release) is the live `τ_ET`, a step to 0.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EtRelease {
     /// Time of the unlock command while the pawl was locked, s.
@@ -726,5 +727,57 @@ pub fn msg_state(s: GaitState) -> u32 {
         GaitState::MidStance => gait_state::MS,
         GaitState::LateStance => gait_state::LS,
         GaitState::Fallback => gait_state::FALLBACK,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::EtRelease;
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() < 1e-9
+    }
+
+    #[test]
+    fn the_et_release_hands_the_cable_torque_over_linearly_around_the_measured_latency() {
+        let mut r = EtRelease::default();
+        // Lock commanded at 0.50 s, the pawl locks at 0.53 s: L̂ = 30 ms.
+        assert_eq!(r.share(false, true, 0.0, 0.50), 0.0);
+        assert_eq!(r.share(true, true, -30.0, 0.53), -30.0);
+        assert!(close(r.latency_s().unwrap(), 0.03));
+        // Unlock commanded at 1.0 s: w = 1 − (t − 1.0)/(2 · 0.03).
+        assert!(close(r.share(true, false, -36.0, 1.0), -36.0));
+        assert!(close(r.share(true, false, -38.0, 1.015), 0.75 * -38.0));
+        // The pawl opens at 1.03 s (measured latency 30 ms): the last locked torque, −38 N·m,
+        // frozen, at w = 0.5; then 0.25 at 1.045 s and nothing from 1.06 s.
+        assert!(close(r.share(false, false, 0.0, 1.03), -19.0));
+        assert!(close(r.share(false, false, 0.0, 1.045), -9.5));
+        assert_eq!(r.share(false, false, 0.0, 1.06), 0.0);
+        assert_eq!(r.share(false, false, 0.0, 1.07), 0.0);
+        // A second release 40 ms after its command: L̂ = 0.03 + 0.5 (0.04 − 0.03) = 35 ms.
+        r.share(false, true, 0.0, 2.0);
+        r.share(true, true, -20.0, 2.03);
+        r.share(true, false, -20.0, 2.5);
+        r.share(false, false, 0.0, 2.54);
+        assert!(close(r.latency_s().unwrap(), 0.035));
+    }
+
+    #[test]
+    fn before_any_latency_is_measured_the_cable_torque_is_compensated_until_the_release() {
+        // A pawl found locked (no lock command seen): the live torque until the release; the
+        // release itself measures L̂ = 30 ms, so from there on the hand-over runs: w = 0.5 at
+        // the release (half the step), 0 at 2L̂ after the command.
+        let mut r = EtRelease::default();
+        assert_eq!(r.share(true, true, -30.0, 0.0), -30.0);
+        assert_eq!(r.share(true, false, -35.0, 0.01), -35.0);
+        assert_eq!(r.share(true, false, -35.0, 0.03), -35.0);
+        assert!(close(r.share(false, false, 0.0, 0.04), -17.5));
+        assert!(close(r.latency_s().unwrap(), 0.03), "the release itself is learned");
+        assert_eq!(r.share(false, false, 0.0, 0.07), 0.0);
+        // A "latency" beyond ET_LATENCY_MAX_S (the pawl's own late release) is not learned.
+        let mut r = EtRelease::default();
+        r.share(true, false, -30.0, 0.0);
+        r.share(false, false, 0.0, 0.5);
+        assert_eq!(r.latency_s(), None);
     }
 }

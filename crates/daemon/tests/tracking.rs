@@ -1,14 +1,100 @@
 //! Torque tracking and power of the controller on the simulated prosthesis, in process, with the
-//! sensor-triggered cycle's one-period pipeline (`walk::record_in_process`): 20 strides walked
-//! after the warm-up, fixed seed, embedded default gait.
+//! sensor-triggered cycle's one-period pipeline as the driver has it (`walk::record_in_process`:
+//! sample `k`, the controller's step on it, its command applied over the period `k → k+1`):
+//! 20 strides walked after the warm-up, the configuration's fixed seed, the embedded default
+//! gait, scored by `walk::score` exactly as `ankled walk` scores the processes.
+//!
+//! The bounds are what the controller achieves, with margins; where a goal of the tracking
+//! work is not reached, the test says so and pins the real figure. Percentages are of the peak
+//! reference torque (135.4 N·m). Figures when written (`cargo test -p ankled --test tracking
+//! print_figures -- --ignored --nocapture`):
+//!
+//! | motor | actuator RMS / peak | ankle RMS / peak | work, peak power, electrical vs ideal |
+//! |---|---|---|---|
+//! | ec4pole30_14 | 1.9 % / 8.9 % | 4.0 % / 27.3 % | 1.06×, 1.36×, 0.88× |
+//! | re30_86 | 8.3 % / 18.9 % | 8.9 % / 33.6 % | 0.92×, 0.56×, 0.03× (ideal beyond the drive) |
 
 use ankled::cli::{Override, load_config};
-use ankled::walk::{WalkSummary, record_in_process, score};
+use ankled::walk::{PHASE_BINS, WalkSummary, record_in_process, score};
 
 fn walk(motor: &str, strides: u64) -> WalkSummary {
     let cfg = load_config(None, &[Override::Motor(motor.into())]).unwrap();
     let rec = record_in_process(&cfg, strides).unwrap();
     score(&rec, &cfg)
+}
+
+/// Goals (EC-4pole 30 14:1, 20 strides): actuator tracking RMS ≤ 5 % and peak ≤ 15 %: reached
+/// (1.9 %, 8.9 %). Ankle torque vs the reference at the true phase RMS ≤ 6 %: reached (4.0 %);
+/// peak ≤ 20 %: **not reached**, 27.3 %: the push-off torque drop (−93 → −40 N·m in 20 ms at
+/// ≈ 55 % of the stride) seen at a phase estimated from the earlier strides while each stride's
+/// time varies by ±3 % (`sim.stride_jitter`), and ≈ 18 % at the ET release (half the cable's
+/// torque either side of it, `controller::EtRelease`). Work at the moment arm ≤ 1.3× the ideal:
+/// reached (1.06×); peak mechanical power ≤ 1.3×: **not reached**, 1.36×; electrical energy
+/// ≤ 1.3× the motor model's prediction: reached (0.88×).
+#[test]
+fn the_ec4pole30_14_tracks_the_actuator_torque_within_the_goals() {
+    let s = walk("ec4pole30_14", 20);
+    assert!(s.strides_scored >= 20, "{s}");
+    assert_eq!(s.safe_episodes, 0, "{s}");
+    assert!(s.actuator.rms_pct <= 3.0, "actuator RMS {:.2} %", s.actuator.rms_pct);
+    assert!(s.actuator.peak_pct <= 12.0, "actuator peak {:.2} %", s.actuator.peak_pct);
+    assert!(s.ankle.rms_pct <= 5.0, "ankle RMS {:.2} %", s.ankle.rms_pct);
+    assert!(
+        s.ankle.peak_pct <= 32.0,
+        "ankle peak {:.2} % (goal 20 %: not reached)",
+        s.ankle.peak_pct
+    );
+    let p = &s.power;
+    assert!(p.valid, "{s}");
+    assert!(p.work_ratio() <= 1.2, "work {:.3}×", p.work_ratio());
+    assert!(p.peak_power_ratio() <= 1.5, "peak power {:.3}× (goal 1.3×)", p.peak_power_ratio());
+    assert!(p.electrical_ratio() <= 1.0, "electrical {:.3}×", p.electrical_ratio());
+    // The drive never clipped: no current or voltage saturation, no velocity-command clip.
+    assert_eq!(s.saturation.current + s.saturation.voltage, 0, "{s}");
+    assert_eq!(s.saturation.command_velocity, 0, "{s}");
+}
+
+/// The as-built RE 30 86:1 (Flynn reports it undersized): the supply voltage clips the motor
+/// (its speed limit at the current drawn) in every scored stride, the velocity command sits at
+/// its limit for ≈ 2/3 of the cycles, and the tracking goals are not reached (actuator 8.3 % /
+/// 18.9 %, ankle 8.9 % / 33.6 %). The ideal stride asks the motor model for 7.5× its speed
+/// limit and ≈ 13× its RMS current: the drive cannot deliver the stride within its limits.
+#[test]
+fn the_re30_86_is_speed_limited_in_every_stride_as_flynn_reports() {
+    let s = walk("re30_86", 20);
+    assert!(s.strides_scored >= 20, "{s}");
+    let sat = &s.saturation;
+    assert_eq!(sat.strides_clipped as u64, s.strides_scored, "{s}");
+    assert!(sat.voltage > 2000, "{s}");
+    assert!(sat.command_velocity > sat.cycles / 2, "{s}");
+    assert!(s.actuator.rms_pct > 5.0 && s.actuator.rms_pct <= 10.0, "{s}");
+    assert!(s.actuator.peak_pct <= 25.0, "{s}");
+    assert!(s.ankle.rms_pct <= 11.0, "{s}");
+    let p = &s.power;
+    assert!(!p.ideal_peak_speed.ok() && p.ideal_peak_speed.demand > 5.0 * p.ideal_peak_speed.limit);
+    assert!(!p.ideal_rms_current.ok(), "{s}");
+}
+
+/// The phase profile partitions the scored cycles: the bins' counts sum to the cycles scored,
+/// their mean squares weighted by counts give the overall RMS, and the largest bin peak is the
+/// overall peak (identities of the same errors, binned).
+#[test]
+fn the_phase_profile_partitions_the_overall_tracking_error() {
+    let s = walk("ec4pole30_14", 3);
+    let n: usize = s.profile.iter().map(|b| b.cycles).sum();
+    assert_eq!(n, s.saturation.cycles);
+    assert_eq!(s.profile.len(), PHASE_BINS);
+    for (overall, get) in [
+        (s.actuator, (|b: &ankled::walk::PhaseBin| b.actuator) as fn(&_) -> _),
+        (s.ankle, |b: &ankled::walk::PhaseBin| b.ankle),
+    ] {
+        let ms: f64 =
+            s.profile.iter().map(|b| get(b).rms_nm.powi(2) * b.cycles as f64).sum::<f64>()
+                / n as f64;
+        assert!((ms.sqrt() - overall.rms_nm).abs() < 1e-9 * overall.rms_nm.max(1.0));
+        let peak = s.profile.iter().map(|b| get(b).peak_nm).fold(0.0, f64::max);
+        assert_eq!(peak, overall.peak_nm);
+    }
 }
 
 #[test]
@@ -23,85 +109,5 @@ fn print_figures() {
         let rec = record_in_process(&cfg, 20).unwrap();
         let s = score(&rec, &cfg);
         println!("{s}\n");
-    }
-}
-
-#[test]
-#[ignore]
-fn dump() {
-    let m = std::env::var("MOTOR").unwrap_or("ec4pole30_14".into());
-    let cfg = load_config(None, &[Override::Motor(m)]).unwrap();
-    let rec = record_in_process(&cfg, 4).unwrap();
-    let mut out =
-        String::from("k,phase,ref,tau_et,demand,actual,et_cmd,et_state,wcmd,w,i,phi_sp,phi\n");
-    for (k, ((t, st), c)) in rec.truth.iter().zip(&rec.status).zip(&rec.commands).enumerate() {
-        out += &format!(
-            "{k},{:.4},{:.2},{:.2},{:.2},{:.2},{},{},{:.1},{:.1},{:.2},{:.4},{:.4}\n",
-            t.phase,
-            t.reference_torque_nm,
-            t.ankle_torque_nm - t.actuator_torque_nm,
-            st.actuator_torque_nm,
-            t.actuator_torque_nm,
-            c.et_lock_cmd,
-            t.et_lock_state,
-            c.motor_velocity_rad_s,
-            t.motor_velocity_rad_s,
-            t.motor_torque_nm,
-            st.moment_arm_setpoint_rad,
-            t.moment_arm_angle_rad
-        );
-    }
-    std::fs::write("/tmp/tracking_dump.csv", out).unwrap();
-}
-
-#[test]
-#[ignore]
-fn ideal_dump() {
-    let m = std::env::var("MOTOR").unwrap_or("ec4pole30_14".into());
-    let cfg = load_config(None, &[Override::Motor(m)]).unwrap();
-    let rec = record_in_process(&cfg, 20).unwrap();
-    let s = score(&rec, &cfg);
-    let t0 = rec.truth.iter().position(|t| t.strides == 1).unwrap();
-    let win: Vec<_> = rec.truth[t0..].iter().filter(|t| t.strides < 21).collect();
-    let (ideal, traj) = ankled::walk::ideal_stride(&cfg, &win, s.stride_true_mean_s).unwrap();
-    let mut out = String::from("b,tau,phi,phidot,power,elec\n");
-    for b in 0..ideal.torque_nm.len() {
-        out += &format!(
-            "{b},{:.2},{:.4},{:.3},{:.1},{:.1}\n",
-            ideal.torque_nm[b],
-            ideal.phi_rad[b],
-            ideal.phi_velocity_rad_s[b],
-            ideal.power_w[b],
-            traj.samples[b].electrical_power_w
-        );
-    }
-    std::fs::write("/tmp/ideal_dump.csv", out).unwrap();
-}
-
-#[test]
-#[ignore]
-fn per_stride() {
-    let m = std::env::var("MOTOR").unwrap_or("ec4pole30_14".into());
-    let cfg = load_config(None, &[Override::Motor(m)]).unwrap();
-    let rec = record_in_process(&cfg, 20).unwrap();
-    let mut peak = vec![(0.0f64, 0.0f64, 0.0f64, 0.0f64); 22];
-    for (t, st) in rec.truth.iter().zip(&rec.status) {
-        let e = (t.ankle_torque_nm - t.reference_torque_nm).abs();
-        let a = (t.actuator_torque_nm - st.actuator_torque_nm).abs();
-        let p = &mut peak[t.strides as usize];
-        if e > p.0 {
-            p.0 = e;
-            p.1 = t.phase;
-        }
-        if a > p.2 {
-            p.2 = a;
-            p.3 = t.phase;
-        }
-    }
-    for (i, p) in peak.iter().enumerate() {
-        println!(
-            "stride {i}: ankle peak {:.1} at {:.3}, actuator peak {:.1} at {:.3}",
-            p.0, p.1, p.2, p.3
-        );
     }
 }
