@@ -213,6 +213,8 @@ pub struct WalkArgs {
     pub motor: Option<String>,
     pub sim_args: Vec<String>,
     pub record: Option<PathBuf>,
+    /// `--plot FILE`: the stride's PNG (`walk::plot_png`).
+    pub plot: Option<PathBuf>,
 }
 
 /// `ankled walk`: the simulator and the daemon as two processes, scored. Both children run
@@ -240,6 +242,10 @@ pub fn walk(args: WalkArgs) -> Result<WalkSummary, CliError> {
     };
     let rec = walk::run_and_record(&opts)?;
     tmp.close()?;
+    if let Some(p) = &args.plot {
+        std::fs::write(p, walk::plot_png(&rec, &opts.config))
+            .with_context(|| format!("cannot write the plot {}", p.display()))?;
+    }
     Ok(walk::score(&rec, &opts.config))
 }
 

@@ -27,6 +27,7 @@ pub mod journal;
 pub mod loop_shared;
 pub mod notify;
 pub mod phase_lock;
+pub mod plot;
 pub mod preflight;
 pub mod recorder;
 pub mod replay;

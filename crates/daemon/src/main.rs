@@ -61,6 +61,13 @@ enum Cmd {
         /// Record the daemon's cycles (MCAP) into this folder.
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Write a PNG of the scored stride to this file: top, the mean over the strides by gait
+        /// phase of the reference (grey), the demanded actuator torque (blue), the actuator's
+        /// true torque (red) and the true ankle torque (green), grid 10 % × 20 N·m; bottom, the
+        /// error profile by 1 % of phase, % of peak torque: actuator RMS (red) and peak (orange),
+        /// ankle RMS (green) and peak (blue), grid 10 % × 5 %.
+        #[arg(long)]
+        plot: Option<PathBuf>,
     },
     /// Validate a configuration file.
     CheckConfig { file: PathBuf },
@@ -150,6 +157,7 @@ fn main() -> ExitCode {
         motor: None,
         sim_arg: vec![],
         record: None,
+        plot: None,
     }) {
         Cmd::Run { config, instance, max_cycles, record } => {
             let args = RunArgs { config, instance, max_cycles, record };
@@ -174,8 +182,8 @@ fn main() -> ExitCode {
                 Err(e) => fail("ankled", &e),
             }
         }
-        Cmd::Walk { config, strides, motor, sim_arg, record } => {
-            match cli::walk(WalkArgs { config, strides, motor, sim_args: sim_arg, record }) {
+        Cmd::Walk { config, strides, motor, sim_arg, record, plot } => {
+            match cli::walk(WalkArgs { config, strides, motor, sim_args: sim_arg, record, plot }) {
                 Ok(s) => {
                     println!("{s}");
                     if s.daemon_exit == Some(0) { ExitCode::SUCCESS } else { ExitCode::FAILURE }

@@ -215,6 +215,8 @@ pub struct WalkSummary {
     /// Mechanical power and work at the moment arm, and electrical energy, against the ideal
     /// (module docs, "Power").
     pub power: PowerComparison,
+    /// The scoring window, true heel strike to true heel strike, ns.
+    pub window_ns: (u64, u64),
     pub wa_lock_delay_ms_mean: f64,
     pub et_lock_pct_mean: f64,
     pub et_unlock_pct_mean: f64,
@@ -594,6 +596,7 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     let t_end = true_hs.last().map_or(t_start, |h| h.0);
     s.strides_scored = s.strides_walked.saturating_sub(stride_start);
     let in_win = |t: u64| t >= t_start && t < t_end;
+    s.window_ns = (t_start, t_end);
 
     let win_true: Vec<u64> =
         true_hs.iter().map(|h| h.0).filter(|&t| t >= t_start && t <= t_end).collect();
@@ -797,6 +800,91 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     }
     s.missed_samples = missed_samples(&rec.daemon_stderr).unwrap_or(0);
     s
+}
+
+fn finite_values(v: &[Vec<f64>]) -> impl Iterator<Item = f64> + '_ {
+    v.iter().flatten().copied().filter(|x| x.is_finite())
+}
+
+/// Phase bins of the `--plot` figure: 1 % of the stride each.
+pub const PLOT_BINS: usize = 100;
+
+/// The `ankled walk --plot` figure as PNG bytes (`crate::plot`; what each colour is: the
+/// `--plot` help). Over the scoring window's running cycles, binned by true phase
+/// ([`PLOT_BINS`]): top, the mean reference, demanded actuator torque, true actuator torque and
+/// true ankle torque, N·m; bottom, the RMS and peak of the actuator and ankle errors, % of the
+/// peak reference (as [`score`] computes them).
+pub fn plot_png(rec: &Recording, cfg: &Config) -> Vec<u8> {
+    use crate::plot::{Canvas, Panel, colour};
+    let s = score(rec, cfg);
+    let (t0, t1) = s.window_ns;
+    let by_seq: HashMap<u64, usize> =
+        rec.truth.iter().enumerate().map(|(i, t)| (t.seq, i)).collect();
+    let n = PLOT_BINS;
+    let mut sum = vec![[0.0f64; 4]; n];
+    let mut sq = vec![[0.0f64; 2]; n];
+    let mut peak = vec![[0.0f64; 2]; n];
+    let mut count = vec![0usize; n];
+    for st in rec.status.iter().filter(|st| st.mode == mode::RUNNING) {
+        let Some(&i) = by_seq.get(&st.sensor_seq) else { continue };
+        let tr = &rec.truth[i];
+        if tr.t_ns < t0 || tr.t_ns >= t1 {
+            continue;
+        }
+        let b = ((tr.phase * n as f64) as usize).min(n - 1);
+        let v = [
+            tr.reference_torque_nm,
+            st.actuator_torque_nm,
+            tr.actuator_torque_nm,
+            tr.ankle_torque_nm,
+        ];
+        for k in 0..4 {
+            sum[b][k] += v[k];
+        }
+        let e = [
+            tr.actuator_torque_nm - st.actuator_torque_nm,
+            tr.ankle_torque_nm - tr.reference_torque_nm,
+        ];
+        for k in 0..2 {
+            sq[b][k] += e[k] * e[k];
+            peak[b][k] = peak[b][k].max(e[k].abs());
+        }
+        count[b] += 1;
+    }
+    let pr = s.peak_reference_nm.max(MIN_PEAK_REFERENCE_NM);
+    let x: Vec<f64> = (0..n).map(|b| 100.0 * (b as f64 + 0.5) / n as f64).collect();
+    let series = |f: &dyn Fn(usize) -> f64| -> Vec<f64> {
+        (0..n).map(|b| if count[b] > 0 { f(b) } else { f64::NAN }).collect()
+    };
+    let mean = |k: usize| series(&|b| sum[b][k] / count[b] as f64);
+    let rms = |k: usize| series(&|b| 100.0 * (sq[b][k] / count[b] as f64).sqrt() / pr);
+    let pk = |k: usize| series(&|b| 100.0 * peak[b][k] / pr);
+    let torques: Vec<Vec<f64>> = (0..4).map(mean).collect();
+    let errors = [rms(0), pk(0), rms(1), pk(1)];
+    let (lo, hi) = finite_values(&torques).fold((0.0f64, 0.0f64), |(a, b), x| (a.min(x), b.max(x)));
+    let e_hi = finite_values(&errors).fold(5.0f64, f64::max);
+    let (w, h) = (1000usize, 700usize);
+    let mut c = Canvas::new(w, h);
+    let top = Panel {
+        x0: 40,
+        y0: 20,
+        w: w - 60,
+        h: 400,
+        x_min: 0.0,
+        x_max: 100.0,
+        y_min: (lo / 20.0).floor() * 20.0 - 10.0,
+        y_max: (hi / 20.0).ceil() * 20.0 + 10.0,
+    };
+    let bottom = Panel { y0: 450, h: 230, y_min: 0.0, y_max: (e_hi / 5.0).ceil() * 5.0, ..top };
+    c.frame(&top, 10.0, 20.0);
+    c.frame(&bottom, 10.0, 5.0);
+    for (v, col) in torques.iter().zip([colour::GREY, colour::BLUE, colour::RED, colour::GREEN]) {
+        c.polyline(&top, &x, v, col);
+    }
+    for (v, col) in errors.iter().zip([colour::RED, colour::ORANGE, colour::GREEN, colour::BLUE]) {
+        c.polyline(&bottom, &x, v, col);
+    }
+    c.to_png()
 }
 
 /// The daemon's missed-sample count from its exit line (`… missed samples N; …`).

@@ -111,3 +111,28 @@ fn print_figures() {
         println!("{s}\n");
     }
 }
+
+/// `ankled walk --plot`: a 1000 × 700 palette PNG (signature, IHDR) with every series drawn:
+/// the four torque curves and the four error curves use five colours of `plot::PALETTE`.
+#[test]
+fn the_walk_plot_is_a_png_with_every_series_drawn() {
+    use ankled::plot::PALETTE;
+    let cfg = load_config(None, &[Override::Motor("ec4pole30_14".into())]).unwrap();
+    let rec = record_in_process(&cfg, 2).unwrap();
+    let png = ankled::walk::plot_png(&rec, &cfg);
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(&png[12..16], b"IHDR");
+    assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 1000);
+    assert_eq!(u32::from_be_bytes(png[20..24].try_into().unwrap()), 700);
+    // The stored (uncompressed) image data holds each pixel's palette index: count them.
+    let mut seen = [0usize; PALETTE.len()];
+    let idat = png.windows(4).position(|w| w == b"IDAT").unwrap() + 4;
+    for &b in &png[idat..png.len() - 16] {
+        if (b as usize) < PALETTE.len() {
+            seen[b as usize] += 1;
+        }
+    }
+    for (c, n) in seen.iter().enumerate().skip(3) {
+        assert!(*n > 500, "colour {c} drawn in {n} pixels");
+    }
+}
