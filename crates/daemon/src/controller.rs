@@ -12,6 +12,9 @@
 //!    heel strike and `T̂` the stride estimate, updated at every heel strike by
 //!    `T̂ ← T̂ + g (T_meas − T̂)` when `T_meas` is within `[stride_min_s, stride_max_s]`. Past
 //!    `stride_max_s` without a heel strike the user has stopped: phase 0 (heel-strike torque ≈ 0).
+//!    From the sound leg's heel strike (≈ half a stride) the phase runs from its learned phase
+//!    at this stride's own rate ([`PhaseEstimator::phase`]), so the push-off is timed by the
+//!    stride in progress.
 //! 4. **desired torque**: `τ_d = s · f · τ_ref(φ_g)` with `τ_ref` the reference gait scaled to the
 //!    user's mass (N·m), `f` the configured fraction, `s` the fade factor (1, or falling to 0
 //!    after SIGTERM). The actuator supplies `τ_a = τ_d − τ_ET − τ_p`, where `τ_ET` is the ET
@@ -74,7 +77,8 @@ impl crate::tunables::ApplyTunable for Controller {
     }
 }
 
-/// Gait phase from heel strikes, adapting to the user's stride time (module docs, stage 3).
+/// Gait phase from heel strikes, adapting to the user's stride time (module docs, stage 3),
+/// re-anchored within the stride at the sound leg's heel strike.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PhaseEstimator {
     stride_s: f64,
@@ -83,12 +87,25 @@ pub struct PhaseEstimator {
     gain: f64,
     last_hs_s: Option<f64>,
     strikes: u64,
+    /// The sound heel strike of the current stride, s.
+    sound_hs_s: Option<f64>,
+    /// The learned phase of the sound heel strike `φ̂_s`.
+    sound_phase: Option<f64>,
 }
 
 impl PhaseEstimator {
     /// Starts with `stride_s`, accepting measured strides in `[min_s, max_s]`.
     pub fn new(stride_s: f64, min_s: f64, max_s: f64, gain: f64) -> Self {
-        Self { stride_s, min_s, max_s, gain, last_hs_s: None, strikes: 0 }
+        Self {
+            stride_s,
+            min_s,
+            max_s,
+            gain,
+            last_hs_s: None,
+            strikes: 0,
+            sound_hs_s: None,
+            sound_phase: None,
+        }
     }
     /// A prosthesis heel strike at `t_s`.
     pub fn heel_strike(&mut self, t_s: f64) {
@@ -99,19 +116,49 @@ impl PhaseEstimator {
             }
             if measured <= self.max_s {
                 self.stride_s += self.gain * (measured - self.stride_s);
+                // The completed stride's sound heel strike, as a fraction of it.
+                if let Some(ts) = self.sound_hs_s {
+                    let f = (ts - prev) / measured;
+                    if f > 0.0 && f < 1.0 {
+                        self.sound_phase = Some(match self.sound_phase {
+                            Some(p) => p + self.gain * (f - p),
+                            None => f,
+                        });
+                    }
+                }
             }
         }
         self.last_hs_s = Some(t_s);
+        self.sound_hs_s = None;
         self.strikes += 1;
     }
+    /// The sound leg's heel strike at `t_s` (the first in the stride counts).
+    pub fn sound_heel_strike(&mut self, t_s: f64) {
+        if self.last_hs_s.is_some_and(|hs| t_s > hs) && self.sound_hs_s.is_none() {
+            self.sound_hs_s = Some(t_s);
+        }
+    }
     /// Phase in [0, 1) at `t_s`, or `None` before the first heel strike or after a stop.
+    ///
+    /// `φ = (t − t_hs)/T̂` until the sound heel strike at `t_s'`; after it, once its phase
+    /// `φ̂_s` has been learned (the mean, with the stride gain, of its fraction of each completed
+    /// stride), `φ = φ̂_s + (t − t_s')/T_c` with this stride's own rate
+    /// `T_c = (t_s' − t_hs)/φ̂_s` (within `[min_s, max_s]`): the push-off that follows is timed
+    /// by this stride, not by the earlier strides' mean.
     pub fn phase(&self, t_s: f64) -> Option<f64> {
         let hs = self.last_hs_s?;
         let dt = t_s - hs;
         if !(dt >= 0.0) || dt > self.max_s {
             return None;
         }
-        Some((dt / self.stride_s).min(LATE_STRIDE_PHASE))
+        let ph = match (self.sound_hs_s, self.sound_phase) {
+            (Some(ts), Some(ps)) if t_s >= ts => {
+                let tc = ((ts - hs) / ps).clamp(self.min_s, self.max_s);
+                ps + (t_s - ts) / tc
+            }
+            _ => dt / self.stride_s,
+        };
+        Some(ph.clamp(0.0, LATE_STRIDE_PHASE))
     }
     /// Current stride estimate, s.
     pub fn stride_s(&self) -> f64 {
@@ -120,6 +167,10 @@ impl PhaseEstimator {
     /// Heel strikes accepted.
     pub fn strikes(&self) -> u64 {
         self.strikes
+    }
+    /// The learned phase of the sound heel strike, if any.
+    pub fn sound_phase(&self) -> Option<f64> {
+        self.sound_phase
     }
 }
 
@@ -531,7 +582,7 @@ impl Controller {
         let usable = started && bits & fault::SAFETY_MASK == 0;
 
         // 2. gait state and lock schedule (only on a frame that passed the checks)
-        let (state, locks, heel_strike) = if usable {
+        let (state, locks, heel_strike, sound_heel_strike) = if usable {
             for (d, v) in self.channels_p.iter_mut().zip(s.insole_prosthesis_n.iter()) {
                 *d = *v as f64;
             }
@@ -550,14 +601,21 @@ impl Controller {
             // contact edge in its fallback (e.g. standing up) is not a stride boundary.
             let hs = out.events.contains(knee_core::Events::HEEL_STRIKE)
                 && matches!(out.state, GaitState::EarlyStance | GaitState::MidStance);
-            (out.state, out.commands, hs)
+            // The sound heel strike as the machine takes it: MS → LS (double support).
+            let shs = out.events.contains(knee_core::Events::SOUND_HEEL_STRIKE)
+                && out.state == GaitState::LateStance;
+            (out.state, out.commands, hs, shs)
         } else {
-            (self.gait.state(), knee_core::LockCommands { wa_lock: true, et_lock: false }, false)
+            let safe = knee_core::LockCommands { wa_lock: true, et_lock: false };
+            (self.gait.state(), safe, false, false)
         };
 
         // 3. phase
         if heel_strike {
             self.phase.heel_strike(t_s);
+        }
+        if sound_heel_strike {
+            self.phase.sound_heel_strike(t_s);
         }
         let phase = if state == GaitState::Fallback { None } else { self.phase.phase(t_s) };
 
@@ -732,7 +790,32 @@ pub fn msg_state(s: GaitState) -> u32 {
 
 #[cfg(test)]
 mod tests {
-    use super::EtRelease;
+    use super::{EtRelease, LATE_STRIDE_PHASE, PhaseEstimator};
+
+    #[test]
+    fn after_the_sound_heel_strike_the_phase_runs_at_this_strides_own_rate() {
+        let mut p = PhaseEstimator::new(1.0, 0.6, 2.5, 0.5);
+        // A 1 s stride with the sound heel strike at 0.5 s: φ̂_s = 0.5.
+        p.heel_strike(0.0);
+        p.sound_heel_strike(0.5);
+        assert_eq!(p.sound_phase(), None, "learned when the stride completes");
+        p.heel_strike(1.0);
+        assert_eq!(p.sound_phase(), Some(0.5));
+        assert_eq!(p.stride_s(), 1.0);
+        // A slower stride: before its sound heel strike, the mean rate (T̂ = 1 s).
+        assert_eq!(p.phase(1.5), Some(0.5));
+        // Sound heel strike at 1.55 s: T_c = 0.55 / 0.5 = 1.1 s; at 1.66 s, 0.5 + 0.11/1.1.
+        p.sound_heel_strike(1.55);
+        assert!((p.phase(1.66).unwrap() - 0.6).abs() < 1e-12);
+        // The stride's end at its own rate: held just below 1.
+        assert_eq!(p.phase(2.1), Some(LATE_STRIDE_PHASE));
+        // It completes at 2.1 s: T̂ = 1 + 0.5 (1.1 − 1) = 1.05 s; φ̂_s = 0.5 + 0.5 (0.5 − 0.5).
+        p.heel_strike(2.1);
+        assert!((p.stride_s() - 1.05).abs() < 1e-12);
+        assert!((p.sound_phase().unwrap() - 0.5).abs() < 1e-12);
+        // A stride without a sound heel strike: the mean rate throughout.
+        assert!((p.phase(2.1 + 0.7).unwrap() - 0.7 / 1.05).abs() < 1e-12);
+    }
 
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() < 1e-9

@@ -11,8 +11,8 @@
 //!
 //! | motor | actuator RMS / peak | ankle RMS / peak | work, peak power, electrical vs ideal |
 //! |---|---|---|---|
-//! | ec4pole30_14 | 1.9 % / 8.9 % | 4.0 % / 27.3 % | 1.06×, 1.36×, 0.88× |
-//! | re30_86 | 8.3 % / 18.9 % | 8.9 % / 33.6 % | 0.92×, 0.56×, 0.03× (ideal beyond the drive) |
+//! | ec4pole30_14 | 1.9 % / 8.2 % | 3.0 % / 18.4 % | 1.03×, 1.36×, 0.87× |
+//! | re30_86 | 8.1 % / 17.9 % | 8.6 % / 30.3 % | 0.92×, 0.56×, 0.03× (ideal beyond the drive) |
 
 use ankled::cli::{Override, load_config};
 use ankled::walk::{PHASE_BINS, WalkSummary, record_in_process, score};
@@ -24,13 +24,11 @@ fn walk(motor: &str, strides: u64) -> WalkSummary {
 }
 
 /// Goals (EC-4pole 30 14:1, 20 strides): actuator tracking RMS ≤ 5 % and peak ≤ 15 %: reached
-/// (1.9 %, 8.9 %). Ankle torque vs the reference at the true phase RMS ≤ 6 %: reached (4.0 %);
-/// peak ≤ 20 %: **not reached**, 27.3 %: the push-off torque drop (−93 → −40 N·m in 20 ms at
-/// ≈ 55 % of the stride) seen at a phase estimated from the earlier strides while each stride's
-/// time varies by ±3 % (`sim.stride_jitter`), and ≈ 18 % at the ET release (half the cable's
-/// torque either side of it, `controller::EtRelease`). Work at the moment arm ≤ 1.3× the ideal:
-/// reached (1.06×); peak mechanical power ≤ 1.3×: **not reached**, 1.36×; electrical energy
-/// ≤ 1.3× the motor model's prediction: reached (0.88×).
+/// (1.9 %, 8.2 %). Ankle torque vs the reference at the true phase RMS ≤ 6 % and peak ≤ 20 %:
+/// reached (3.0 %, 18.4 %; the peak is at the ET release, half the cable's torque either side
+/// of it, `controller::EtRelease`). Work at the moment arm ≤ 1.3× the ideal: reached (1.03×);
+/// peak mechanical power ≤ 1.3×: **not reached**, 1.36× (the lever's hand-over at the ET
+/// release); electrical energy ≤ 1.3× the motor model's prediction: reached (0.87×).
 #[test]
 fn the_ec4pole30_14_tracks_the_actuator_torque_within_the_goals() {
     let s = walk("ec4pole30_14", 20);
@@ -38,12 +36,8 @@ fn the_ec4pole30_14_tracks_the_actuator_torque_within_the_goals() {
     assert_eq!(s.safe_episodes, 0, "{s}");
     assert!(s.actuator.rms_pct <= 3.0, "actuator RMS {:.2} %", s.actuator.rms_pct);
     assert!(s.actuator.peak_pct <= 12.0, "actuator peak {:.2} %", s.actuator.peak_pct);
-    assert!(s.ankle.rms_pct <= 5.0, "ankle RMS {:.2} %", s.ankle.rms_pct);
-    assert!(
-        s.ankle.peak_pct <= 32.0,
-        "ankle peak {:.2} % (goal 20 %: not reached)",
-        s.ankle.peak_pct
-    );
+    assert!(s.ankle.rms_pct <= 4.5, "ankle RMS {:.2} %", s.ankle.rms_pct);
+    assert!(s.ankle.peak_pct <= 20.0, "ankle peak {:.2} %", s.ankle.peak_pct);
     let p = &s.power;
     assert!(p.valid, "{s}");
     assert!(p.work_ratio() <= 1.2, "work {:.3}×", p.work_ratio());
@@ -56,8 +50,8 @@ fn the_ec4pole30_14_tracks_the_actuator_torque_within_the_goals() {
 
 /// The as-built RE 30 86:1 (Flynn reports it undersized): the supply voltage clips the motor
 /// (its speed limit at the current drawn) in every scored stride, the velocity command sits at
-/// its limit for ≈ 2/3 of the cycles, and the tracking goals are not reached (actuator 8.3 % /
-/// 18.9 %, ankle 8.9 % / 33.6 %). The ideal stride asks the motor model for 7.5× its speed
+/// its limit for ≈ 2/3 of the cycles, and the tracking goals are not reached (actuator 8.1 % /
+/// 17.9 %, ankle 8.6 % / 30.3 %). The ideal stride asks the motor model for 7.5× its speed
 /// limit and ≈ 13× its RMS current: the drive cannot deliver the stride within its limits.
 #[test]
 fn the_re30_86_is_speed_limited_in_every_stride_as_flynn_reports() {
