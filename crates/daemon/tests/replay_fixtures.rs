@@ -1,11 +1,12 @@
 //! The controller replayed over walks recorded by the real processes (`tests/fixtures/`), with
 //! the configuration stored in each file.
 //!
-//! * The fixtures recorded at `2b09a7b` (protocol version 2) must reproduce the recorded commands
+//! * The fixtures recorded at `917cd64` (protocol version 2) must reproduce the recorded commands
 //!   bit for bit: a structural change to the daemon that alters what the motor is told fails
 //!   here. They replace the `7211d1d` recordings, on purpose: the controller now hands the ET
-//!   cable's torque over to the actuator across a commanded release (`controller::EtRelease`);
-//!   replayed by the new controller the `7211d1d` files differed from cycle 2073 (default) and
+//!   cable's torque over to the actuator across a commanded release (`controller::EtRelease`)
+//!   and re-anchors the gait phase at the sound leg's heel strike (`PhaseEstimator::phase`);
+//!   replayed by the new controller the `7211d1d` files differ from cycle 2073 (default) and
 //!   2068 (EC-4pole 14:1), the first ET release of the first walked stride, in the moment-arm
 //!   set-point and the motor velocity, and nowhere before it.
 //! * The fixtures recorded at `0eb8d07` (protocol version 1: 616-byte sensor frames, no epoch),
@@ -36,15 +37,15 @@ fn replayed(name: &str, min_cycles: usize) -> ReplayReport {
 }
 
 #[test]
-fn the_default_walk_recorded_at_2b09a7b_replays_bit_for_bit() {
-    let rep = replayed("walk-2b09a7b-default.mcap", 3633);
+fn the_default_walk_recorded_at_917cd64_replays_bit_for_bit() {
+    let rep = replayed("walk-917cd64-default.mcap", 3436);
     assert!(rep.bit_exact(), "{}", rep.text());
     assert_eq!(rep.recorded_version, 2);
 }
 
 #[test]
-fn the_ec4pole30_14_walk_recorded_at_2b09a7b_replays_bit_for_bit() {
-    let rep = replayed("walk-2b09a7b-ec4pole30_14.mcap", 3507);
+fn the_ec4pole30_14_walk_recorded_at_917cd64_replays_bit_for_bit() {
+    let rep = replayed("walk-917cd64-ec4pole30_14.mcap", 3491);
     assert!(rep.bit_exact(), "{}", rep.text());
     assert_eq!(rep.recorded_version, 2);
 }
