@@ -425,10 +425,9 @@ fn power_comparison(
         if w[1].seq != w[0].seq + 1 {
             continue;
         }
-        let dt = (w[1].t_ns.saturating_sub(w[0].t_ns)) as f64 * 1e-9;
-        if !(dt > 0.0) {
-            continue;
-        }
+        // The simulator's physics advances one period per truth frame whatever the wall clock
+        // did (its publication time jitters with the machine), so φ̇ is over that period.
+        let dt = 1.0 / cfg.sim.rate_hz;
         let phi_dot = (w[1].moment_arm_angle_rad - w[0].moment_arm_angle_rad) / dt;
         let p = 0.5 * (w[0].actuator_torque_nm + w[1].actuator_torque_nm) * phi_dot;
         work += p.max(0.0) * dt;
