@@ -276,6 +276,8 @@ pub struct WalkArgs {
     pub record: Option<PathBuf>,
     /// A recorded trial to walk (`--trial FILE`, [`Override::Trial`]).
     pub trial: Option<PathBuf>,
+    /// `--plot FILE`: the stride's PNG (`walk::plot_png`).
+    pub plot: Option<PathBuf>,
 }
 
 /// `ankled walk`: the simulator and the daemon as two processes, scored. Both children run
@@ -322,6 +324,10 @@ pub fn walk(args: WalkArgs) -> Result<WalkSummary, CliError> {
     };
     let rec = walk::run_and_record(&opts)?;
     tmp.close()?;
+    if let Some(p) = &args.plot {
+        std::fs::write(p, walk::plot_png(&rec, &opts.config))
+            .with_context(|| format!("cannot write the plot {}", p.display()))?;
+    }
     let mut summary = walk::score(&rec, &opts.config);
     if let Some(t) = &trial {
         let clock = crate::trial::TrialClock::of(&opts.config);

@@ -67,6 +67,13 @@ enum Cmd {
         /// events.
         #[arg(long)]
         trial: Option<PathBuf>,
+        /// Write a PNG of the scored stride to this file: top, the mean over the strides by gait
+        /// phase of the reference (grey), the demanded actuator torque (blue), the actuator's
+        /// true torque (red) and the true ankle torque (green), grid 10 % × 20 N·m; bottom, the
+        /// error profile by 1 % of phase, % of peak torque: actuator RMS (red) and peak (orange),
+        /// ankle RMS (green) and peak (blue), grid 10 % × 5 %.
+        #[arg(long)]
+        plot: Option<PathBuf>,
     },
     /// Validate a configuration file.
     CheckConfig { file: PathBuf },
@@ -166,6 +173,7 @@ fn main() -> ExitCode {
         sim_arg: vec![],
         record: None,
         trial: None,
+        plot: None,
     }) {
         Cmd::Run { config, instance, max_cycles, record } => {
             let args = RunArgs { config, instance, max_cycles, record };
@@ -190,8 +198,16 @@ fn main() -> ExitCode {
                 Err(e) => fail("ankled", &e),
             }
         }
-        Cmd::Walk { config, strides, motor, sim_arg, record, trial } => {
-            match cli::walk(WalkArgs { config, strides, motor, sim_args: sim_arg, record, trial }) {
+        Cmd::Walk { config, strides, motor, sim_arg, record, trial, plot } => {
+            match cli::walk(WalkArgs {
+                config,
+                strides,
+                motor,
+                sim_args: sim_arg,
+                record,
+                trial,
+                plot,
+            }) {
                 Ok(s) => {
                     println!("{s}");
                     if s.daemon_exit == Some(0) { ExitCode::SUCCESS } else { ExitCode::FAILURE }
