@@ -686,11 +686,17 @@ impl Controller {
         let phase = if state == GaitState::Fallback { None } else { self.phase.phase(t_s) };
 
         // 4. desired torque and the actuator's share (the fade and the ramp-in)
-        self.ramp = ramp_factor(
+        // Within one ramp the factor never falls: the phase estimate steps back a little when it
+        // re-anchors at the sound heel strike, and the torque must not dip with it. Without a
+        // phase (fallback) the factor holds; the torque is zero there anyway.
+        let r = ramp_factor(
             self.p.ramp_strides,
             self.phase.strikes().saturating_sub(self.ramp_origin),
             phase,
         );
+        if phase.is_some() {
+            self.ramp = self.ramp.max(r);
+        }
         let scale = self.torque_scale(t_ns) * self.ramp;
         let tau_d = match phase {
             Some(ph) => {
@@ -766,6 +772,7 @@ impl Controller {
         if m != mode::RUNNING && m != mode::FADE_OUT {
             // Starting or safe: the ramp-in starts again from the next heel strike.
             self.ramp_origin = self.phase.strikes();
+            self.ramp = ramp_factor(self.p.ramp_strides, 0, None);
         }
         self.tick_tare(t_ns);
 
