@@ -9,8 +9,9 @@
 //! Two event services carry the wake-ups of `[loop] trigger = "sensor"`, opened through
 //! [`open_event`] with one notifier each: `<instance>/sensor_ready` ([`SENSOR_READY`]: the driver
 //! has published a sample) and `<instance>/command_ready` ([`COMMAND_READY`]: the daemon has
-//! published the command answering it). A waiter calls [`wait_event`] (a listener's timed wait:
-//! one `recvfrom` on iceoryx2's unix-datagram event, no allocation) rather than iceoryx2's
+//! published the command answering it). A waiter calls [`wait_event_until`] (a non-blocking take
+//! of the listener plus a `ppoll` of its socket to an absolute deadline, no allocation; not the
+//! listener's `timed_wait`, whose timeout the kernel rounds up to scheduler ticks) rather than iceoryx2's
 //! `WaitSet`, whose `wait_and_process_once_with_timeout` collects the triggered descriptors into a
 //! fresh `Vec` on every wake-up (iceoryx2 0.10 `waitset.rs`): an allocation per cycle.
 //!
@@ -370,10 +371,62 @@ pub fn signal(n: &Notifier<Svc>) -> bool {
     n.notify().is_ok()
 }
 
-/// Waits up to `timeout_ns` for a notification on `l`, consuming every pending one; true if at
-/// least one arrived. No allocation. A wait error (an interrupting signal) counts as none.
+/// Consumes every pending notification on `l` without blocking; true if at least one was
+/// pending. No allocation (one non-blocking `recvfrom` at most).
+pub fn take_event(l: &Listener<Svc>) -> bool {
+    matches!(l.try_wait(|_| {}), Ok(n) if n > 0)
+}
+
+/// Waits until a notification arrives on `l` or the absolute CLOCK_MONOTONIC time `deadline_ns`
+/// passes, consuming every pending notification; true if at least one arrived. No allocation,
+/// no lock: [`take_event`], then `ppoll` on the listener's socket with the time left to the
+/// deadline (an hrtimer: the wait ends within the timer slack of the deadline, 0 for a
+/// SCHED_FIFO thread), then [`take_event`] again; a spurious readiness or an interrupting
+/// signal waits again for the rest of the time.
+///
+/// Not `Listener::timed_wait`: in iceoryx2 0.10 it sets the timeout as the socket's
+/// `SO_RCVTIMEO` (`setsockopt` on every call) and blocks in `recvfrom`, and the kernel keeps
+/// that timeout in whole scheduler ticks (`sock_set_timeout` rounds up to jiffies, the timer
+/// wheel then expires it at tick granularity): measured on these VMs with SCHED_FIFO 80, a
+/// 100 / 500 / 1500 µs timed wait overshoots by a median 7.6 / 6.4 / 3.4 ms, where this wait
+/// overshoots by 32 / 44 / 68 µs and `clock_nanosleep(TIMER_ABSTIME)` by 20 / 31 / 54 µs. A
+/// timeout under 1 µs becomes `timeval {0, 0}`, which `SO_RCVTIMEO` reads as "no timeout": the
+/// wait then lasts until the next notification (measured: 60 ms, until a signal sent at 50 ms).
+/// `tests/event_wait.rs` measures all three side by side.
+pub fn wait_event_until(l: &Listener<Svc>, deadline_ns: u64) -> bool {
+    // SAFETY: the raw descriptor is only polled, never closed or kept past `l`'s borrow.
+    let fd = unsafe { l.file_descriptor().native_handle() };
+    loop {
+        if take_event(l) {
+            return true;
+        }
+        let now = crate::rt::now_ns();
+        if now >= deadline_ns {
+            return false;
+        }
+        let left = deadline_ns - now;
+        let ts = libc::timespec {
+            tv_sec: (left / 1_000_000_000) as libc::time_t,
+            tv_nsec: (left % 1_000_000_000) as libc::c_long,
+        };
+        let mut pfd = libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
+        // SAFETY: one valid pollfd, a valid timespec, no signal mask change (null).
+        let rc = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+        if rc == 0 {
+            // Timed out: a notification that raced the deadline is still taken.
+            return take_event(l);
+        }
+        if rc < 0 && std::io::Error::last_os_error().raw_os_error() != Some(libc::EINTR) {
+            // A broken descriptor: no busy loop, wait out the time as a plain sleep.
+            crate::rt::sleep_until_ns(deadline_ns);
+            return take_event(l);
+        }
+    }
+}
+
+/// [`wait_event_until`] `timeout_ns` from now.
 pub fn wait_event(l: &Listener<Svc>, timeout_ns: u64) -> bool {
-    matches!(l.timed_wait(|_| {}, std::time::Duration::from_nanos(timeout_ns)), Ok(n) if n > 0)
+    wait_event_until(l, crate::rt::now_ns().saturating_add(timeout_ns))
 }
 
 /// Drains the subscriber, copying the newest frame into `into`; returns how many were received.
