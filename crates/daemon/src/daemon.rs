@@ -318,7 +318,7 @@ fn control_thread(
             let mut fresh = false;
             let mut now = rt::now_ns();
             while now < until {
-                if transport::wait_event(listener, until - now)
+                if transport::wait_event_until(listener, until)
                     && transport::newest(&sub, &mut sensor) > 0
                     && sensor.seq != used_seq
                 {

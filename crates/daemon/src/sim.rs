@@ -728,7 +728,7 @@ pub fn run_process(cfg: &Config, opts: &SimOptions) -> anyhow::Result<u64> {
             let mut in_time = false;
             let mut t = rt::now_ns();
             while t < until && !drop {
-                let woke = transport::wait_event(listener, until - t);
+                let woke = transport::wait_event_until(listener, until);
                 t = rt::now_ns();
                 if woke && transport::newest(&cmd_sub, &mut cmd) > 0 && cmd.seq != last_cmd_seq {
                     last_cmd_seq = cmd.seq;

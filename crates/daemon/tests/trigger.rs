@@ -72,7 +72,6 @@ fn the_timer_trigger_keeps_the_one_period_latency() {
 }
 
 #[test]
-#[ignore = "known bug: the missed-sample path's listener wait overshoots its timeout (overruns, slow walk)"]
 fn a_driver_that_stops_signalling_runs_the_missed_sample_path_without_a_fault() {
     let _g = serial();
     // From 2 s on the driver publishes its frames but signals nothing: the daemon steps at its
@@ -92,7 +91,6 @@ fn a_driver_that_stops_signalling_runs_the_missed_sample_path_without_a_fault() 
 }
 
 #[test]
-#[ignore = "known bug: the missed-sample path's listener wait overshoots its timeout (overruns, slow walk)"]
 fn a_silent_driver_is_still_stale_and_safe_with_the_sensor_trigger() {
     let _g = serial();
     // No frames and no signals from 2 s on: the missed-sample path steps on the last frame, the
