@@ -46,7 +46,9 @@ use crate::rt::{self, RtOutcome, RtRequest};
 use crate::tunables::TunableUpdate;
 use crate::{notify, transport};
 use ankle_log::queue::{Consumer, Producer};
-use ankle_msgs::{CommandFrame, SensorFrame, StatusFrame, fault, gait_state, mode, services};
+use ankle_msgs::{
+    CommandFrame, SensorFrame, StatusFrame, TruthFrame, fault, gait_state, mode, services,
+};
 use std::sync::Arc;
 use std::sync::atomic::Ordering::{Relaxed, Release};
 use std::time::Duration;
@@ -179,10 +181,12 @@ pub fn run(cfg: Config, controller: Controller, opts: RunOptions) -> anyhow::Res
     let mut last_beat = shared.heartbeat.load(Relaxed);
     let mut last_status = std::time::Instant::now();
     let mut log = Journal::new(&cfg, record_dir(&cfg));
+    let mut driver = DriverTimingReader::new(&cfg.instance.name);
     while !shared.done.load(Relaxed) {
         std::thread::sleep(Duration::from_millis(20));
         let now = std::time::Instant::now();
         log.poll(now, &mut mode_rx, &shared);
+        driver.poll(now, &shared);
         if now - last_ping >= ping_every {
             let beat = shared.heartbeat.load(Relaxed);
             let expected = (now - last_ping).as_nanos() as u64 / period_ns;
@@ -451,6 +455,56 @@ fn control_thread(
     }
     sh.done.store(true, Relaxed);
     (cycles, opts.recorder.as_ref().map_or(0, |r| r.dropped()))
+}
+
+/// The supervisor's reader of the driver-side timing (sample → command applied, applied in
+/// period, late) from the driver's `<instance>/truth` stream, into [`LoopShared`]'s driver
+/// fields. Off the control thread (every 20 ms; the subscriber buffers 64 frames). A driver
+/// without that stream (hardware) leaves them unreported; the service is looked for once a
+/// second and never created here.
+struct DriverTimingReader {
+    instance: String,
+    port: Option<(iceoryx2::node::Node<transport::Svc>, DriverSub)>,
+    last_look: Option<std::time::Instant>,
+    last_received: u64,
+}
+
+type DriverSub = iceoryx2::port::subscriber::Subscriber<transport::Svc, TruthFrame, ()>;
+
+impl DriverTimingReader {
+    fn new(instance: &str) -> Self {
+        Self { instance: instance.to_string(), port: None, last_look: None, last_received: 0 }
+    }
+
+    fn poll(&mut self, now: std::time::Instant, sh: &LoopShared) {
+        if self.port.is_none() {
+            if self.last_look.is_some_and(|t| now - t < Duration::from_secs(1)) {
+                return;
+            }
+            self.last_look = Some(now);
+            if !transport::exists::<TruthFrame>(&self.instance, services::TRUTH) {
+                return;
+            }
+            let open = || -> Result<_, transport::TransportError> {
+                let node = transport::node(&format!("ankled_{}", self.instance))?;
+                let sub =
+                    transport::subscriber::<TruthFrame>(&node, &self.instance, services::TRUTH)?;
+                Ok((node, sub))
+            };
+            self.port = open().ok();
+        }
+        let Some((_, sub)) = self.port.as_ref() else { return };
+        let last = &mut self.last_received;
+        transport::drain(sub, |t| {
+            if t.commands_received > *last && t.command_latency_ns > 0 {
+                sh.driver_sample_to_applied.record(t.command_latency_ns);
+            }
+            *last = t.commands_received;
+            sh.driver_applied_in_period.store(t.commands_applied_in_period, Relaxed);
+            sh.driver_commands_late.store(t.commands_late, Relaxed);
+            sh.driver_reporting.store(true, Relaxed);
+        });
+    }
 }
 
 /// Where the recorder writes, for the full-disk warning (`None` without a recorder section

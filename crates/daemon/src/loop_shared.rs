@@ -100,6 +100,27 @@ pub struct LoopShared {
     pub mode_changes_lost: AtomicU64,
     /// Of `recorder_dropped`, the records lost to write errors (a full disk), not to a full ring.
     pub recorder_dropped_io: AtomicU64,
+    /// Driver side, read by the supervisor (not the loop) from the driver's `<instance>/truth`
+    /// stream when it publishes one (the simulator does; a hardware driver has none): sample →
+    /// command applied, ns, one entry per command the driver received.
+    pub driver_sample_to_applied: Histogram,
+    /// Driver side: samples whose command the driver applied within its apply offset, since the
+    /// driver started (`TruthFrame::commands_applied_in_period`).
+    pub driver_applied_in_period: AtomicU64,
+    /// Driver side: samples whose command missed the apply offset (`TruthFrame::commands_late`).
+    pub driver_commands_late: AtomicU64,
+    /// Whether any driver-side figure has arrived (false: the three above are not known).
+    pub driver_reporting: AtomicBool,
+}
+
+/// The driver-side figures of a [`Snapshot`] ([`LoopShared::driver_sample_to_applied`] and the
+/// two counts).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DriverTiming {
+    /// Sample → command applied, as the driver measured it.
+    pub sample_to_applied: Summary,
+    pub applied_in_period: u64,
+    pub commands_late: u64,
 }
 
 /// One reading of the loop's figures (each field read once, relaxed: a snapshot of recent
@@ -122,6 +143,8 @@ pub struct Snapshot {
     pub recorder_dropped: u64,
     pub recording: bool,
     pub degraded_bits: u32,
+    /// Driver-side timing, `None` without a driver that reports it.
+    pub driver: Option<DriverTiming>,
 }
 
 /// The result of one applied update, as the loop published it.
@@ -151,6 +174,11 @@ impl LoopShared {
             recorder_dropped: self.recorder_dropped.load(Relaxed),
             recording: self.recording.load(Relaxed),
             degraded_bits: self.degraded.load(Relaxed),
+            driver: self.driver_reporting.load(Relaxed).then(|| DriverTiming {
+                sample_to_applied: self.driver_sample_to_applied.summary(),
+                applied_in_period: self.driver_applied_in_period.load(Relaxed),
+                commands_late: self.driver_commands_late.load(Relaxed),
+            }),
         }
     }
 

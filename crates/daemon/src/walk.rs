@@ -517,9 +517,10 @@ impl fmt::Display for WalkSummary {
         )?;
         writeln!(
             f,
-            "sensor-to-command latency (sample → command applied, driver): p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs",
+            "sensor-to-command latency (sample → command applied, driver): p50 {:.0} µs, p99 {:.0} µs, p99.9 {:.0} µs, max {:.0} µs",
             us(self.latency.p50_ns),
             us(self.latency.p99_ns),
+            us(self.latency.p999_ns),
             us(self.latency.max_ns)
         )?;
         writeln!(

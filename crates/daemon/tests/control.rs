@@ -225,6 +225,16 @@ fn status_and_record_replies_describe_the_running_loop() {
     assert!(st["heel_strikes"].as_u64().unwrap() >= 2);
     assert_eq!(st["latched_faults"], serde_json::json!([]));
     assert!(["SW", "ES", "MS", "LS"].contains(&st["gait_state"].as_str().unwrap()));
+    // The sensor trigger's figures: daemon side from the loop, driver side from the simulator's
+    // truth stream (≥ 2 s walked at 1 kHz: over a thousand samples counted one way or the other,
+    // most of them in their own period; sample → applied within the period at the median).
+    let num = |k: &str| st[k].as_f64().unwrap_or_else(|| panic!("{k}: {st}"));
+    assert!(num("sample_to_command_p50_us") > 0.0 && num("sample_to_command_p999_us") > 0.0);
+    let (applied, late) = (num("applied_in_period"), num("commands_late"));
+    assert!(applied + late > 1000.0 && applied > late, "{st}");
+    let p50 = num("sample_to_applied_p50_us");
+    assert!(p50 > 0.0 && p50 < 1000.0, "{st}");
+    assert!(num("sample_to_applied_p999_us") >= num("sample_to_applied_p99_us"), "{st}");
     // `ankled run` has no recorder attached: starting one is refused, stopping is a no-op.
     let msg = refused(&ctl(&r.socket, &["record", "start"]));
     assert!(msg.contains("no recorder"), "{msg}");

@@ -63,8 +63,8 @@ pub fn human(r: &Reply) -> String {
         ),
         Reply::Status { status: s, .. } => format!(
             "mode {}  gait {}  cycles {}  heel strikes {}\nlateness p99 {:.1} µs  max {:.1} µs  \
-             overruns {}\nsample → command published p50 {:.1} µs  p99 {:.1} µs  missed samples {}\n\
-             recording {}  recorder drops {}\nlatched faults: {}",
+             overruns {}\nsample → command published p50 {:.1} µs  p99 {:.1} µs  p99.9 {:.1} µs  \
+             missed samples {}\n{}\nrecording {}  recorder drops {}\nlatched faults: {}",
             s.mode,
             s.gait_state,
             s.cycles,
@@ -74,7 +74,21 @@ pub fn human(r: &Reply) -> String {
             s.overruns,
             s.sample_to_command_p50_us,
             s.sample_to_command_p99_us,
+            s.sample_to_command_p999_us,
             s.missed_samples,
+            match (
+                s.sample_to_applied_p50_us,
+                s.sample_to_applied_p99_us,
+                s.sample_to_applied_p999_us,
+                s.applied_in_period,
+                s.commands_late,
+            ) {
+                (Some(a), Some(b), Some(c), Some(n), Some(late)) => format!(
+                    "sample → command applied (driver) p50 {a:.1} µs  p99 {b:.1} µs  p99.9 \
+                     {c:.1} µs  in period {n}  late {late}"
+                ),
+                _ => "sample → command applied (driver): not reported by this driver".to_string(),
+            },
             s.recording,
             s.recorder_dropped,
             if s.latched_faults.is_empty() { "none".into() } else { s.latched_faults.join(" ") }

@@ -205,6 +205,12 @@ pub fn status_reply(s: &Snapshot) -> Reply {
             sample_to_command_p50_us: s.sample_to_command.p50_ns as f64 / 1e3,
             sample_to_command_p99_us: s.sample_to_command.p99_ns as f64 / 1e3,
             missed_samples: s.missed_samples,
+            sample_to_command_p999_us: s.sample_to_command.p999_ns as f64 / 1e3,
+            sample_to_applied_p50_us: s.driver.map(|d| d.sample_to_applied.p50_ns as f64 / 1e3),
+            sample_to_applied_p99_us: s.driver.map(|d| d.sample_to_applied.p99_ns as f64 / 1e3),
+            sample_to_applied_p999_us: s.driver.map(|d| d.sample_to_applied.p999_ns as f64 / 1e3),
+            applied_in_period: s.driver.map(|d| d.applied_in_period),
+            commands_late: s.driver.map(|d| d.commands_late),
         },
     }
 }
@@ -223,11 +229,17 @@ mod tests {
             heel_strikes: 2,
             lateness: Summary { p99_ns: 12_500, max_ns: 40_000, ..Summary::default() },
             overruns: 1,
-            sample_to_command: Summary { p50_ns: 41_000, p99_ns: 90_000, ..Summary::default() },
+            sample_to_command: Summary {
+                p50_ns: 41_000,
+                p99_ns: 90_000,
+                p999_ns: 150_000,
+                ..Summary::default()
+            },
             missed_samples: 3,
             recorder_dropped: 0,
             recording: false,
             degraded_bits: 0,
+            driver: None,
         }
     }
 
@@ -257,6 +269,30 @@ mod tests {
             (41.0, 90.0)
         );
         assert_eq!(status.missed_samples, 3);
+        assert_eq!(status.sample_to_command_p999_us, 150.0);
+        // No driver-side figures: null, not 0 (a 0 µs latency would be a claim).
+        assert_eq!((status.sample_to_applied_p50_us, status.applied_in_period), (None, None));
+        let mut with_driver = snapshot(mode::RUNNING, gait_state::MS, 0);
+        with_driver.driver = Some(crate::loop_shared::DriverTiming {
+            sample_to_applied: Summary {
+                p50_ns: 61_000,
+                p99_ns: 120_000,
+                p999_ns: 480_000,
+                ..Summary::default()
+            },
+            applied_in_period: 995,
+            commands_late: 5,
+        });
+        let Reply::Status { status, .. } = status_reply(&with_driver) else { panic!() };
+        assert_eq!(
+            (
+                status.sample_to_applied_p50_us,
+                status.sample_to_applied_p99_us,
+                status.sample_to_applied_p999_us
+            ),
+            (Some(61.0), Some(120.0), Some(480.0))
+        );
+        assert_eq!((status.applied_in_period, status.commands_late), (Some(995), Some(5)));
         let Reply::Status { status, .. } = status_reply(&snapshot(99, 99, 0)) else { panic!() };
         assert_eq!((status.mode.as_str(), status.gait_state.as_str()), ("?", "?"));
     }

@@ -58,7 +58,10 @@
 //! {"op":"status"}                         → {"ok":true,"cycles":..,"mode":"running","latched_faults":[..],"latched_fault_bits":..,
 //!                                            "gait_state":"MS","heel_strikes":..,"lateness_p99_us":..,"lateness_max_us":..,
 //!                                            "overruns":..,"recorder_dropped":..,"recording":..,"degraded_bits":..,
-//!                                            "sample_to_command_p50_us":..,"sample_to_command_p99_us":..,"missed_samples":..}
+//!                                            "sample_to_command_p50_us":..,"sample_to_command_p99_us":..,"missed_samples":..,
+//!                                            "sample_to_command_p999_us":..,"sample_to_applied_p50_us":..|null,
+//!                                            "sample_to_applied_p99_us":..|null,"sample_to_applied_p999_us":..|null,
+//!                                            "applied_in_period":..|null,"commands_late":..|null}
 //! {"op":"record","action":"start"|"stop"} → {"ok":true,"recording":true,"changed":true}
 //! any refusal                             → {"ok":false,"kind":"<ErrorKind>","error":"<message naming what was wrong:
 //!                                            the key, the value and the limit; the unknown op; the missing field>"}

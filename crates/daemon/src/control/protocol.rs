@@ -191,6 +191,23 @@ pub struct StatusReply {
     /// Cycles run without the driver's `sensor_ready` signal (`loop.trigger = "sensor"`).
     #[serde(default)]
     pub missed_samples: u64,
+    /// Sample → command published, p99.9, µs (absent from an older daemon: 0).
+    #[serde(default)]
+    pub sample_to_command_p999_us: f64,
+    /// Driver side (null without a driver that reports it, e.g. hardware without a truth
+    /// stream): sample → command applied, µs.
+    #[serde(default)]
+    pub sample_to_applied_p50_us: Option<f64>,
+    #[serde(default)]
+    pub sample_to_applied_p99_us: Option<f64>,
+    #[serde(default)]
+    pub sample_to_applied_p999_us: Option<f64>,
+    /// Driver side: samples whose command was applied within the driver's apply offset.
+    #[serde(default)]
+    pub applied_in_period: Option<u64>,
+    /// Driver side: samples whose command missed the apply offset.
+    #[serde(default)]
+    pub commands_late: Option<u64>,
 }
 
 /// One reply. Untagged on the wire: the variants differ in their fields (and `ok`).
@@ -427,6 +444,12 @@ mod tests {
             sample_to_command_p50_us: 41.5,
             sample_to_command_p99_us: 90.0,
             missed_samples: 2,
+            sample_to_command_p999_us: 120.0,
+            sample_to_applied_p50_us: Some(60.0),
+            sample_to_applied_p99_us: Some(130.0),
+            sample_to_applied_p999_us: Some(400.0),
+            applied_in_period: Some(990),
+            commands_late: Some(10),
         };
         let all = [
             (
@@ -462,7 +485,10 @@ mod tests {
                     "gait_state": "FB", "heel_strikes": 3, "lateness_p99_us": 12.5,
                     "lateness_max_us": 40.0, "overruns": 0, "recorder_dropped": 0,
                     "recording": true, "degraded_bits": 0, "sample_to_command_p50_us": 41.5,
-                    "sample_to_command_p99_us": 90.0, "missed_samples": 2}),
+                    "sample_to_command_p99_us": 90.0, "missed_samples": 2,
+                    "sample_to_command_p999_us": 120.0, "sample_to_applied_p50_us": 60.0,
+                    "sample_to_applied_p99_us": 130.0, "sample_to_applied_p999_us": 400.0,
+                    "applied_in_period": 990, "commands_late": 10}),
             ),
             (
                 Reply::Record { ok: True, recording: false, changed: true },
