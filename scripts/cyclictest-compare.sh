@@ -2,7 +2,9 @@
 # Runs the ankled control loop (the main job: daemon + simulated prosthesis) for ~60 s and, in the
 # same run, Debian's cyclictest (rt-tests) at the same period and priority, then prints both
 # wake-up lateness distributions and their ratio, and beside them the loop's sample → command
-# published latency (daemon side; with loop.trigger = "sensor" a wake-up plus one step).
+# published latency (daemon side; with loop.trigger = "sensor" a wake-up plus one step), the
+# sample → command applied latency (driver side) and the share of commands applied in their
+# sample's period.
 # Installs rt-tests if missing.
 #   bash scripts/cyclictest-compare.sh [SECONDS]
 set -euo pipefail
@@ -55,4 +57,10 @@ line=$(grep '^sample → command published' "$tmp/walk.txt" || true)
 s50=$(num p50); s99=$(num p99); s999=$(num 'p99\.9'); smax=$(num max)
 printf '%-28s %8s %8s %8s %8s\n' "sample → command published" "$s50" "$s99" "$s999" "$smax"
 printf '%-28s %8s %8s %8s %8s\n' "ratio to cyclictest" "$(ratio "$s50" "$c50")" "$(ratio "$s99" "$c99")" "$(ratio "$s999" "$c999")" "$(ratio "$smax" "$cmax")"
+line=$(grep '^sensor-to-command latency' "$tmp/walk.txt" || true)
+d50=$(num p50); d99=$(num p99); d999=$(num 'p99\.9'); dmax=$(num max)
+printf '%-28s %8s %8s %8s %8s\n' "sample → command applied" "$d50" "$d99" "$d999" "$dmax"
+printf '%-28s %8s %8s %8s %8s\n' "ratio to cyclictest" "$(ratio "$d50" "$c50")" "$(ratio "$d99" "$c99")" "$(ratio "$d999" "$c999")" "$(ratio "$dmax" "$cmax")"
+same=$(grep -o 'applied in the same period: [^;]*' "$tmp/walk.txt" || echo "applied in the same period: n/a (timer trigger)")
+echo "$same"
 echo "(cyclictest samples: $cn; steal time on a shared VM shows up in both)"
