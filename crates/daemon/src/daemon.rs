@@ -31,9 +31,16 @@
 //! driver's CLOCK_MONOTONIC), or past the timeout on the missed-sample path. With `"timer"` the
 //! loop sleeps to absolute deadlines as below.
 //!
-//! Phase (timer trigger only): with `loop.sensor_phase_lock` the next deadline is moved by at most 20 µs per cycle so
-//! that the loop wakes `loop.sensor_phase_offset_us` after each sensor sample
-//! ([`crate::phase_lock`]); without it the phase is wherever the first deadline fell.
+//! The wait is [`transport::wait_event_until`] to the absolute timeout (a `ppoll` of the
+//! listener's socket; iceoryx2's own timed wait overshoots by scheduler ticks, see there), so
+//! the missed-sample path runs at its timeout to within the wake-up latency, as the timer
+//! trigger's `clock_nanosleep` does.
+//!
+//! Phase (timer trigger only): with `loop.sensor_phase_lock` the next deadline is moved by at
+//! most 20 µs per cycle so that the loop wakes `loop.sensor_phase_offset_us` after each sensor
+//! sample ([`crate::phase_lock`]); without it the phase is wherever the first deadline fell.
+//! With the sensor trigger there is no phase to lock (the sample's own event starts the cycle,
+//! so the frame is always the newest one), and the configuration refuses the lock there.
 
 use crate::config::Config;
 use crate::controller::Controller;
