@@ -86,6 +86,10 @@ fn a_driver_that_stops_signalling_runs_the_missed_sample_path_without_a_fault() 
     // ≥ 1 s of the ≥ 2.2 s walked after 2 s at ~1 kHz.
     assert!(s.missed_samples >= 1000, "{s}");
     assert!(s.commands_late >= 1000, "{s}");
+    // Each missed-sample cycle runs at its timeout, not a scheduler tick later: a wait that
+    // overshot by ticks (3–8 ms, iceoryx2's timed wait) would skip several periods per miss,
+    // counted as overruns.
+    assert!(s.overruns * 20 < s.missed_samples, "overruns {} of {s}", s.overruns);
     assert_eq!(s.safe_episodes, 0, "fresh frames keep the loop running: {s}");
     assert_eq!(s.final_mode, mode::STOPPED);
 }
