@@ -405,10 +405,13 @@ fn control_thread(
         st.degraded_bits = degraded;
         st.recorder_dropped = opts.recorder.as_ref().map_or(0, |r| r.dropped());
         transport::send(&cmd_pub, &cmd);
+        // Published: the command is in shared memory. The `command_ready` signal after it is the
+        // driver's wake-up (a `sendto` that wakes a thread on the other CPU: ~20 µs on these
+        // VMs), not part of the command's age; the driver's sample → applied figure covers it.
+        let published = rt::now_ns();
         if let Some((_, notifier)) = events.as_ref() {
             transport::signal(notifier);
         }
-        let published = rt::now_ns();
         if fresh_sample && sensor.t_sample_ns > 0 {
             sh.sample_to_command.record(published.saturating_sub(sensor.t_sample_ns));
         }

@@ -74,8 +74,9 @@ pub struct LoopShared {
     pub lateness: Histogram,
     /// Compute time per cycle (wake → command published), ns.
     pub compute: Histogram,
-    /// Sample → command published, ns: the publish time minus the sensor frame's `t_sample_ns`,
-    /// over cycles that used a fresh frame.
+    /// Sample → command published, ns: the publish time (the command frame sent into shared
+    /// memory, before the sensor trigger's `command_ready` signal) minus the sensor frame's
+    /// `t_sample_ns`, over cycles that used a fresh frame.
     pub sample_to_command: Histogram,
     /// Cycles the sensor trigger ran without the driver's signal (the missed-sample path).
     pub missed_samples: AtomicU64,
