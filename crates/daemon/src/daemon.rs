@@ -174,6 +174,7 @@ pub fn run(cfg: Config, controller: Controller, opts: RunOptions) -> anyhow::Res
         eprintln!("ankled: warning: {w}");
     }
     let period_ns = (1e9 / cfg.loop_.rate_hz) as u64;
+    let mut driver = DriverTimingReader::open(&cfg.instance.name);
     notify::ready(&format!(
         "running {} Hz on {}/*{}",
         cfg.loop_.rate_hz,
@@ -188,12 +189,11 @@ pub fn run(cfg: Config, controller: Controller, opts: RunOptions) -> anyhow::Res
     let mut last_beat = shared.heartbeat.load(Relaxed);
     let mut last_status = std::time::Instant::now();
     let mut log = Journal::new(&cfg, record_dir(&cfg));
-    let mut driver = DriverTimingReader::new(&cfg.instance.name);
     while !shared.done.load(Relaxed) {
         std::thread::sleep(Duration::from_millis(20));
         let now = std::time::Instant::now();
         log.poll(now, &mut mode_rx, &shared);
-        driver.poll(now, &shared);
+        driver.poll(&shared);
         if now - last_ping >= ping_every {
             let beat = shared.heartbeat.load(Relaxed);
             let expected = (now - last_ping).as_nanos() as u64 / period_ns;
@@ -469,40 +469,28 @@ fn control_thread(
 
 /// The supervisor's reader of the driver-side timing (sample → command applied, applied in
 /// period, late) from the driver's `<instance>/truth` stream, into [`LoopShared`]'s driver
-/// fields. Off the control thread (every 20 ms; the subscriber buffers 64 frames). A driver
-/// without that stream (hardware) leaves them unreported; the service is looked for once a
-/// second and never created here.
+/// fields. Off the control thread (every 20 ms; the subscriber buffers 64 frames). Its port is
+/// opened once, at start-up (before `READY=1`, so the daemon's descriptors are all taken by
+/// then): with a driver that publishes no truth stream (hardware) the figures stay unreported.
+/// A failure to open it is not the loop's concern: the figures then stay unreported too.
 struct DriverTimingReader {
-    instance: String,
     port: Option<(iceoryx2::node::Node<transport::Svc>, DriverSub)>,
-    last_look: Option<std::time::Instant>,
     last_received: u64,
 }
 
 type DriverSub = iceoryx2::port::subscriber::Subscriber<transport::Svc, TruthFrame, ()>;
 
 impl DriverTimingReader {
-    fn new(instance: &str) -> Self {
-        Self { instance: instance.to_string(), port: None, last_look: None, last_received: 0 }
+    fn open(instance: &str) -> Self {
+        let open = || -> Result<_, transport::TransportError> {
+            let node = transport::node(&format!("ankled_{instance}"))?;
+            let sub = transport::subscriber::<TruthFrame>(&node, instance, services::TRUTH)?;
+            Ok((node, sub))
+        };
+        Self { port: open().ok(), last_received: 0 }
     }
 
-    fn poll(&mut self, now: std::time::Instant, sh: &LoopShared) {
-        if self.port.is_none() {
-            if self.last_look.is_some_and(|t| now - t < Duration::from_secs(1)) {
-                return;
-            }
-            self.last_look = Some(now);
-            if !transport::exists::<TruthFrame>(&self.instance, services::TRUTH) {
-                return;
-            }
-            let open = || -> Result<_, transport::TransportError> {
-                let node = transport::node(&format!("ankled_{}", self.instance))?;
-                let sub =
-                    transport::subscriber::<TruthFrame>(&node, &self.instance, services::TRUTH)?;
-                Ok((node, sub))
-            };
-            self.port = open().ok();
-        }
+    fn poll(&mut self, sh: &LoopShared) {
         let Some((_, sub)) = self.port.as_ref() else { return };
         let last = &mut self.last_received;
         transport::drain(sub, |t| {

@@ -170,11 +170,10 @@ fn a_daemon_restarted_after_kill_9_cleans_its_dead_node_and_commands_within_3_s(
     kill(&second, libc::SIGTERM);
     assert_eq!(l.wait_exit(&mut second, Duration::from_secs(10)), Some(0));
     let err = stderr_of(&mut second);
-    // The killed daemon's nodes: its loop's, and its supervisor's reader of the driver's
-    // timing (opened once the simulator's truth stream exists).
+    // The killed daemon's two nodes: its loop's, and its supervisor's reader of the driver's
+    // timing (opened at start-up).
     assert!(
-        err.contains("removed the stale resources of 2 dead iceoryx2 node(s)")
-            || err.contains("removed the stale resources of 1 dead iceoryx2 node(s)"),
+        err.contains("removed the stale resources of 2 dead iceoryx2 node(s)"),
         "the restart did not clean the killed daemon's nodes: {err}"
     );
     kill(&sim, libc::SIGKILL);
