@@ -63,4 +63,6 @@ printf '%-28s %8s %8s %8s %8s\n' "sample → command applied" "$d50" "$d99" "$d9
 printf '%-28s %8s %8s %8s %8s\n' "ratio to cyclictest" "$(ratio "$d50" "$c50")" "$(ratio "$d99" "$c99")" "$(ratio "$d999" "$c999")" "$(ratio "$dmax" "$cmax")"
 same=$(grep -o 'applied in the same period: [^;]*' "$tmp/walk.txt" || echo "applied in the same period: n/a (timer trigger)")
 echo "$same"
-echo "(cyclictest samples: $cn; steal time on a shared VM shows up in both)"
+echo "(cyclictest samples: $cn; steal time on a shared VM shows up in both. With loop.trigger ="
+echo " \"sensor\" the loop's lateness is its wake-up past the driver's sample time: it includes the"
+echo " driver's publish and command_ready signal, which cyclictest's timer wake-up does not.)"
