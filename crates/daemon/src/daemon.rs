@@ -31,9 +31,16 @@
 //! driver's CLOCK_MONOTONIC), or past the timeout on the missed-sample path. With `"timer"` the
 //! loop sleeps to absolute deadlines as below.
 //!
-//! Phase (timer trigger only): with `loop.sensor_phase_lock` the next deadline is moved by at most 20 µs per cycle so
-//! that the loop wakes `loop.sensor_phase_offset_us` after each sensor sample
-//! ([`crate::phase_lock`]); without it the phase is wherever the first deadline fell.
+//! The wait is [`transport::wait_event_until`] to the absolute timeout (a `ppoll` of the
+//! listener's socket; iceoryx2's own timed wait overshoots by scheduler ticks, see there), so
+//! the missed-sample path runs at its timeout to within the wake-up latency, as the timer
+//! trigger's `clock_nanosleep` does.
+//!
+//! Phase (timer trigger only): with `loop.sensor_phase_lock` the next deadline is moved by at
+//! most 20 µs per cycle so that the loop wakes `loop.sensor_phase_offset_us` after each sensor
+//! sample ([`crate::phase_lock`]); without it the phase is wherever the first deadline fell.
+//! With the sensor trigger there is no phase to lock (the sample's own event starts the cycle,
+//! so the frame is always the newest one), and the configuration refuses the lock there.
 
 use crate::config::Config;
 use crate::controller::Controller;
@@ -46,7 +53,9 @@ use crate::rt::{self, RtOutcome, RtRequest};
 use crate::tunables::TunableUpdate;
 use crate::{notify, transport};
 use ankle_log::queue::{Consumer, Producer};
-use ankle_msgs::{CommandFrame, SensorFrame, StatusFrame, fault, gait_state, mode, services};
+use ankle_msgs::{
+    CommandFrame, SensorFrame, StatusFrame, TruthFrame, fault, gait_state, mode, services,
+};
 use std::sync::Arc;
 use std::sync::atomic::Ordering::{Relaxed, Release};
 use std::time::Duration;
@@ -167,6 +176,7 @@ pub fn run(cfg: Config, controller: Controller, opts: RunOptions) -> anyhow::Res
         eprintln!("ankled: warning: {w}");
     }
     let period_ns = (1e9 / cfg.loop_.rate_hz) as u64;
+    let mut driver = DriverTimingReader::open(&cfg.instance.name);
     notify::ready(&format!(
         "running {} Hz on {}/*{}",
         cfg.loop_.rate_hz,
@@ -185,6 +195,7 @@ pub fn run(cfg: Config, controller: Controller, opts: RunOptions) -> anyhow::Res
         std::thread::sleep(Duration::from_millis(20));
         let now = std::time::Instant::now();
         log.poll(now, &mut mode_rx, &shared);
+        driver.poll(&shared);
         if now - last_ping >= ping_every {
             let beat = shared.heartbeat.load(Relaxed);
             let expected = (now - last_ping).as_nanos() as u64 / period_ns;
@@ -320,7 +331,7 @@ fn control_thread(
             let mut fresh = false;
             let mut now = rt::now_ns();
             while now < until {
-                if transport::wait_event(listener, until - now)
+                if transport::wait_event_until(listener, until)
                     && transport::newest(&sub, &mut sensor) > 0
                     && sensor.seq != used_seq
                 {
@@ -403,10 +414,13 @@ fn control_thread(
         st.degraded_bits = degraded;
         st.recorder_dropped = opts.recorder.as_ref().map_or(0, |r| r.dropped());
         transport::send(&cmd_pub, &cmd);
+        // Published: the command is in shared memory. The `command_ready` signal after it is the
+        // driver's wake-up (a `sendto` that wakes a thread on the other CPU: ~20 µs on these
+        // VMs), not part of the command's age; the driver's sample → applied figure covers it.
+        let published = rt::now_ns();
         if let Some((_, notifier)) = events.as_ref() {
             transport::signal(notifier);
         }
-        let published = rt::now_ns();
         if fresh_sample && sensor.t_sample_ns > 0 {
             sh.sample_to_command.record(published.saturating_sub(sensor.t_sample_ns));
         }
@@ -460,6 +474,44 @@ fn control_thread(
     }
     sh.done.store(true, Relaxed);
     (cycles, opts.recorder.as_ref().map_or(0, |r| r.dropped()))
+}
+
+/// The supervisor's reader of the driver-side timing (sample → command applied, applied in
+/// period, late) from the driver's `<instance>/truth` stream, into [`LoopShared`]'s driver
+/// fields. Off the control thread (every 20 ms; the subscriber buffers 64 frames). Its port is
+/// opened once, at start-up (before `READY=1`, so the daemon's descriptors are all taken by
+/// then): with a driver that publishes no truth stream (hardware) the figures stay unreported.
+/// A failure to open it is not the loop's concern: the figures then stay unreported too.
+struct DriverTimingReader {
+    port: Option<(iceoryx2::node::Node<transport::Svc>, DriverSub)>,
+    last_received: u64,
+}
+
+type DriverSub = iceoryx2::port::subscriber::Subscriber<transport::Svc, TruthFrame, ()>;
+
+impl DriverTimingReader {
+    fn open(instance: &str) -> Self {
+        let open = || -> Result<_, transport::TransportError> {
+            let node = transport::node(&format!("ankled_{instance}"))?;
+            let sub = transport::subscriber::<TruthFrame>(&node, instance, services::TRUTH)?;
+            Ok((node, sub))
+        };
+        Self { port: open().ok(), last_received: 0 }
+    }
+
+    fn poll(&mut self, sh: &LoopShared) {
+        let Some((_, sub)) = self.port.as_ref() else { return };
+        let last = &mut self.last_received;
+        transport::drain(sub, |t| {
+            if t.commands_received > *last && t.command_latency_ns > 0 {
+                sh.driver_sample_to_applied.record(t.command_latency_ns);
+            }
+            *last = t.commands_received;
+            sh.driver_applied_in_period.store(t.commands_applied_in_period, Relaxed);
+            sh.driver_commands_late.store(t.commands_late, Relaxed);
+            sh.driver_reporting.store(true, Relaxed);
+        });
+    }
 }
 
 /// Where the recorder writes, for the full-disk warning (`None` without a recorder section

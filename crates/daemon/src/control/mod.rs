@@ -59,6 +59,9 @@
 //!                                            "gait_state":"MS","heel_strikes":..,"lateness_p99_us":..,"lateness_max_us":..,
 //!                                            "overruns":..,"recorder_dropped":..,"recording":..,"degraded_bits":..,
 //!                                            "sample_to_command_p50_us":..,"sample_to_command_p99_us":..,"missed_samples":..,
+//!                                            "sample_to_command_p999_us":..,"sample_to_applied_p50_us":..|null,
+//!                                            "sample_to_applied_p99_us":..|null,"sample_to_applied_p999_us":..|null,
+//!                                            "applied_in_period":..|null,"commands_late":..|null,
 //!                                            "torque_ramp":..}  (the ramp-in factor, 0..1)
 //! {"op":"record","action":"start"|"stop"} → {"ok":true,"recording":true,"changed":true}
 //! {"op":"tare","foot":"prosthesis"|"sound"}  (foot optional: prosthesis)
