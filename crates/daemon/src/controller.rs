@@ -12,11 +12,16 @@
 //!    heel strike and `T̂` the stride estimate, updated at every heel strike by
 //!    `T̂ ← T̂ + g (T_meas − T̂)` when `T_meas` is within `[stride_min_s, stride_max_s]`. Past
 //!    `stride_max_s` without a heel strike the user has stopped: phase 0 (heel-strike torque ≈ 0).
+//!    From the sound leg's heel strike (≈ half a stride) the phase runs from its learned phase
+//!    at this stride's own rate ([`PhaseEstimator::phase`]), so the push-off is timed by the
+//!    stride in progress.
 //! 4. **desired torque**: `τ_d = s · f · τ_ref(φ_g)` with `τ_ref` the reference gait scaled to the
-//!    user's mass (N·m), `f` the configured fraction, `s` the fade factor (1, or falling to 0
-//!    after SIGTERM). The actuator supplies `τ_a = τ_d − τ_ET − τ_p`, where `τ_ET` is the ET
+//!    user's mass (N·m), `f` the configured fraction, `s = s_fade · r` the torque scale: the fade
+//!    factor `s_fade` (1, or falling to 0 after SIGTERM) times the **ramp-in** `r` (below). The actuator supplies `τ_a = τ_d − τ_ET − τ_p`, where `τ_ET` is the ET
 //!    cable's ankle torque (knee-core [`EtCable::state`], from the measured lock state and the
-//!    angles at engagement; ≤ 0) and `τ_p = −Σᵢ₌₀ⁿ kᵢ θⁱ` a parallel spring's (Realmuto Eq. 4,
+//!    angles at engagement; ≤ 0; across a release the controller commands it is handed over
+//!    to the actuator over twice the measured pawl latency, [`EtRelease`]) and
+//!    `τ_p = −Σᵢ₌₀ⁿ kᵢ θⁱ` a parallel spring's (Realmuto Eq. 4,
 //!    ankle-core [`ParallelSpring::torque_nm`]) where configured. `|τ_a|` is limited to `limits.torque_max_nm`.
 //! 5. **MACCEPA inverse** (ankle-core [`MaccepaAt::inverse`]): `α* = T⁻¹(τ_a, P)` on the rising
 //!    branch (Flynn Eqs 1–3). Beyond the reach, `α*` is clipped to `±α*_peak` and flagged; past
@@ -33,6 +38,19 @@
 //!    stride's commands with, as stages 4–5's clips are ankle-core's [`LeverLimits::shape`].
 //! 8. **safety** ([`crate::safety::Supervisor::latch`]): latched faults replace the command by the
 //!    safe state (motor held, locks safe).
+//!
+//! # Torque ramp-in
+//! After the start and after a fault clears (every cycle in STARTING or SAFE restarts it), the
+//! ramp factor is `r = min(1, (k + φ_g) / N)` in the `k`-th prosthesis stride since then (`k = 0`
+//! from the first heel strike the machine accepts, so `r = 0` until that heel strike), with
+//! `N = reference.ramp_in_strides` (live-tunable); `N = 0` is `r = 1` (off, the default). `r` rises
+//! continuously through each stride and reaches 1 at the end of the `N`-th; the status frame's
+//! `torque_scale` carries `s_fade · r`, `ankled ctl status` shows `r` as `torque_ramp`.
+//!
+//! # Tare
+//! `ankled ctl tare` runs here, on the frames the controller steps on: [`crate::fitting`] (the
+//! window, the unloaded-frame rule, the refusals) with knee-core's fixed-size
+//! [`knee_core::TareAccumulator`]; the new offsets go into the gait machine at the window's end.
 //!
 //! The measured torque in the status is the load-cell force times the MACCEPA's torque per unit
 //! spring force at the measured deflection: `τ_m = F · T(α_m, P)/F_k(α_m, P)`, with
@@ -72,7 +90,8 @@ impl crate::tunables::ApplyTunable for Controller {
     }
 }
 
-/// Gait phase from heel strikes, adapting to the user's stride time (module docs, stage 3).
+/// Gait phase from heel strikes, adapting to the user's stride time (module docs, stage 3),
+/// re-anchored within the stride at the sound leg's heel strike.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PhaseEstimator {
     stride_s: f64,
@@ -81,12 +100,25 @@ pub struct PhaseEstimator {
     gain: f64,
     last_hs_s: Option<f64>,
     strikes: u64,
+    /// The sound heel strike of the current stride, s.
+    sound_hs_s: Option<f64>,
+    /// The learned phase of the sound heel strike `φ̂_s`.
+    sound_phase: Option<f64>,
 }
 
 impl PhaseEstimator {
     /// Starts with `stride_s`, accepting measured strides in `[min_s, max_s]`.
     pub fn new(stride_s: f64, min_s: f64, max_s: f64, gain: f64) -> Self {
-        Self { stride_s, min_s, max_s, gain, last_hs_s: None, strikes: 0 }
+        Self {
+            stride_s,
+            min_s,
+            max_s,
+            gain,
+            last_hs_s: None,
+            strikes: 0,
+            sound_hs_s: None,
+            sound_phase: None,
+        }
     }
     /// A prosthesis heel strike at `t_s`.
     pub fn heel_strike(&mut self, t_s: f64) {
@@ -97,19 +129,49 @@ impl PhaseEstimator {
             }
             if measured <= self.max_s {
                 self.stride_s += self.gain * (measured - self.stride_s);
+                // The completed stride's sound heel strike, as a fraction of it.
+                if let Some(ts) = self.sound_hs_s {
+                    let f = (ts - prev) / measured;
+                    if f > 0.0 && f < 1.0 {
+                        self.sound_phase = Some(match self.sound_phase {
+                            Some(p) => p + self.gain * (f - p),
+                            None => f,
+                        });
+                    }
+                }
             }
         }
         self.last_hs_s = Some(t_s);
+        self.sound_hs_s = None;
         self.strikes += 1;
     }
+    /// The sound leg's heel strike at `t_s` (the first in the stride counts).
+    pub fn sound_heel_strike(&mut self, t_s: f64) {
+        if self.last_hs_s.is_some_and(|hs| t_s > hs) && self.sound_hs_s.is_none() {
+            self.sound_hs_s = Some(t_s);
+        }
+    }
     /// Phase in [0, 1) at `t_s`, or `None` before the first heel strike or after a stop.
+    ///
+    /// `φ = (t − t_hs)/T̂` until the sound heel strike at `t_s'`; after it, once its phase
+    /// `φ̂_s` has been learned (the mean, with the stride gain, of its fraction of each completed
+    /// stride), `φ = φ̂_s + (t − t_s')/T_c` with this stride's own rate
+    /// `T_c = (t_s' − t_hs)/φ̂_s` (within `[min_s, max_s]`): the push-off that follows is timed
+    /// by this stride, not by the earlier strides' mean.
     pub fn phase(&self, t_s: f64) -> Option<f64> {
         let hs = self.last_hs_s?;
         let dt = t_s - hs;
         if !(dt >= 0.0) || dt > self.max_s {
             return None;
         }
-        Some((dt / self.stride_s).min(LATE_STRIDE_PHASE))
+        let ph = match (self.sound_hs_s, self.sound_phase) {
+            (Some(ts), Some(ps)) if t_s >= ts => {
+                let tc = ((ts - hs) / ps).clamp(self.min_s, self.max_s);
+                ps + (t_s - ts) / tc
+            }
+            _ => dt / self.stride_s,
+        };
+        Some(ph.clamp(0.0, LATE_STRIDE_PHASE))
     }
     /// Current stride estimate, s.
     pub fn stride_s(&self) -> f64 {
@@ -118,6 +180,10 @@ impl PhaseEstimator {
     /// Heel strikes accepted.
     pub fn strikes(&self) -> u64 {
         self.strikes
+    }
+    /// The learned phase of the sound heel strike, if any.
+    pub fn sound_phase(&self) -> Option<f64> {
+        self.sound_phase
     }
 }
 
@@ -204,6 +270,114 @@ impl PositionPid {
     }
 }
 
+/// The hand-over of the ET cable's ankle torque to the actuator across a release the
+/// controller commands (module docs, stage 4).
+///
+/// The pawl lets go a servo latency `L` after the unlock command, and the cable's torque
+/// `τ_ET` (tens of N·m just after toe-off, when the flexing knee still stretches the cable)
+/// vanishes in one step. Compensating it fully until the release and not at all after it asks
+/// the lever for a step `Δα` it cannot make in one period, and the actuator's error at the
+/// release is the whole `|τ_ET|`. Instead, from the unlock command at `t_c`, the share the
+/// demand leaves out is `w τ_ET` with `w = clamp(1 − (t − t_c)/(2L̂), 0, 1)`: half at the
+/// expected release, then (the pawl open, `τ_ET` frozen at its last locked value) down to 0 at
+/// `2L̂`. The demand stays continuous, and the ankle torque's error around the release is at
+/// most about `|τ_ET|/2` either side of it instead of `|τ_ET|` after it.
+///
+/// `L̂` is measured, not configured: the time from each lock or unlock command to the measured
+/// lock state following it (the same servo moves the pawl both ways; the first engagement, in
+/// mid-stance, comes before the first release), averaged with gain [`ET_LATENCY_GAIN`]. Before
+/// any has been seen the share is the live `τ_ET` (full compensation) until the release, which
+/// measures `L̂` and starts the hand-over there; a release the controller did not command (the
+/// pawl's own knee-angle release) is the live `τ_ET`, a step to 0.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EtRelease {
+    /// Time of the unlock command while the pawl was locked, s.
+    commanded_s: Option<f64>,
+    /// The last locked-cable torque, frozen when the pawl opened within a hand-over, N·m.
+    frozen_nm: Option<f64>,
+    /// The measured latency estimate `L̂`, s.
+    latency_s: Option<f64>,
+    /// Time of the lock command while the pawl was open, s (the engagement's latency is the
+    /// same servo's: the first estimate of `L̂` comes from the first engagement).
+    lock_commanded_s: Option<f64>,
+    /// The last cycle's measured lock state and locked-cable torque.
+    was_locked: bool,
+    last_live_nm: f64,
+}
+
+/// Gain of the ET pawl latency estimate `L̂ ← L̂ + g (L_meas − L̂)` ([`EtRelease`]).
+pub const ET_LATENCY_GAIN: f64 = 0.5;
+
+/// A measured pawl latency above this, s, is not a latency (the pawl released on its own
+/// much later): not learned.
+pub const ET_LATENCY_MAX_S: f64 = 0.2;
+
+impl EtRelease {
+    /// One measured servo latency, s (ignored outside `[0, ET_LATENCY_MAX_S]`).
+    fn learn(&mut self, meas: f64) {
+        if (0.0..=ET_LATENCY_MAX_S).contains(&meas) {
+            self.latency_s = Some(match self.latency_s {
+                Some(l) => l + ET_LATENCY_GAIN * (meas - l),
+                None => meas,
+            });
+        }
+    }
+
+    /// The pawl latency estimate `L̂`, s (`None` before the first engagement or release).
+    pub fn latency_s(&self) -> Option<f64> {
+        self.latency_s
+    }
+
+    /// The share (N·m, ≤ 0) for this cycle: `locked` the measured pawl state, `et_cmd` this
+    /// cycle's lock command, `live` the cable's model torque (0 when open), `t_s` the time.
+    pub fn share(&mut self, locked: bool, et_cmd: bool, live: f64, t_s: f64) -> f64 {
+        if et_cmd {
+            // (Re)locking: no hand-over.
+            self.commanded_s = None;
+            self.frozen_nm = None;
+            if !locked && self.lock_commanded_s.is_none() {
+                self.lock_commanded_s = Some(t_s);
+            }
+        } else {
+            self.lock_commanded_s = None;
+            if locked && self.commanded_s.is_none() {
+                self.commanded_s = Some(t_s);
+            }
+        }
+        if !self.was_locked
+            && locked
+            && let Some(t_c) = self.lock_commanded_s.take()
+        {
+            self.learn(t_s - t_c);
+        }
+        if self.was_locked && !locked {
+            if let Some(t_c) = self.commanded_s {
+                self.learn(t_s - t_c);
+            }
+            self.frozen_nm = Some(self.last_live_nm);
+        }
+        self.was_locked = locked;
+        if locked {
+            self.last_live_nm = live;
+        }
+        let (Some(t_c), Some(l)) = (self.commanded_s, self.latency_s) else {
+            // No hand-over: the live torque (0 once open).
+            self.frozen_nm = None;
+            if !locked {
+                self.commanded_s = None;
+            }
+            return live;
+        };
+        let w = if l > 0.0 { (1.0 - (t_s - t_c) / (2.0 * l)).clamp(0.0, 1.0) } else { 0.0 };
+        let base = if locked { live } else { self.frozen_nm.unwrap_or(0.0) };
+        if !locked && w == 0.0 {
+            self.commanded_s = None;
+            self.frozen_nm = None;
+        }
+        w * base
+    }
+}
+
 /// SI parameters derived once from the configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Params {
@@ -220,6 +394,38 @@ struct Params {
     /// Reference scaling by a live `user.mass_kg`: `m_now / m_config` (1 until tuned).
     mass_ratio: f64,
     mass_config_kg: f64,
+    /// `reference.ramp_in_strides` (module docs: torque ramp-in); 0 = off.
+    ramp_strides: f64,
+    /// The tare's window (controller time, ns) and least unloaded frames from `[insole]`.
+    tare_window_ns: u64,
+    tare_min_samples: u64,
+}
+
+/// The ramp-in factor `r = min(1, (k + φ) / N)` of the `k`-th stride since the ramp began
+/// (`strides` heel strikes since then: `k = strides − 1`), at phase `φ` (module docs). `N = 0` is
+/// off (1); before the first heel strike (`strides = 0`) or without a phase it is 0.
+pub fn ramp_factor(n_strides: f64, strides: u64, phase: Option<f64>) -> f64 {
+    if !(n_strides > 0.0) {
+        return 1.0;
+    }
+    match phase {
+        Some(ph) if strides > 0 => (((strides - 1) as f64 + ph) / n_strides).clamp(0.0, 1.0),
+        _ => 0.0,
+    }
+}
+
+/// One tare in progress (module docs of [`crate::fitting`]); fixed size.
+#[derive(Debug, Clone, Copy)]
+struct TareRun {
+    id: u64,
+    foot: crate::fitting::Foot,
+    acc: knee_core::TareAccumulator,
+    window_ns: u64,
+    /// The window's end, controller time (set by the first step of the tare).
+    end_ns: Option<u64>,
+    min_samples: u64,
+    loaded_sum_n: f64,
+    loaded_samples: u64,
 }
 
 /// The controller (module docs).
@@ -238,6 +444,8 @@ pub struct Controller {
     limiter: SetpointLimiter,
     unreachable_run: u32,
     et_lock_angles: Option<(f64, f64)>,
+    /// The ET release hand-over (module docs, stage 4).
+    et_release: EtRelease,
     fade_start_ns: Option<u64>,
     forced_stop: bool,
     finished: bool,
@@ -245,6 +453,14 @@ pub struct Controller {
     channels_s: Channels,
     /// Each tunable's value in force, in its configuration unit (`crate::tunables`).
     tuned: [f64; crate::tunables::COUNT],
+    /// Heel strikes counted when the ramp-in (re)started.
+    ramp_origin: u64,
+    /// The ramp factor of the last step.
+    ramp: f64,
+    tare: Option<TareRun>,
+    /// The id of the newest tare request taken, and a finished tare's outcome to publish.
+    tare_seen: u64,
+    tare_done: Option<(u64, crate::fitting::TareOutcome)>,
 }
 
 /// Why the controller refused a tunable (all `Copy`: built on the control thread).
@@ -270,7 +486,7 @@ impl Controller {
             })?;
         let actuator = maccepa_from(cfg)?;
         let et = et_cable_from(cfg)?;
-        let gait = GaitStateMachine::new(gait_config_from(cfg))
+        let gait = GaitStateMachine::new(crate::si::gait_config_with_insoles(cfg)?)
             .map_err(|e| BuildError::GaitMachine(e.to_string()))?;
         let parallel = if cfg.parallel_spring.enabled {
             Some(
@@ -295,6 +511,10 @@ impl Controller {
                 parallel,
                 mass_ratio: 1.0,
                 mass_config_kg: cfg.user.mass_kg,
+                ramp_strides: cfg.reference.ramp_in_strides,
+                tare_window_ns: (cfg.insole.tare_window_ms * 1e6).round() as u64,
+                tare_min_samples: (cfg.insole.tare_min_unloaded_ms * 1e-3 * cfg.loop_.rate_hz)
+                    .round() as u64,
             },
             reference,
             actuator,
@@ -312,12 +532,18 @@ impl Controller {
             limiter: SetpointLimiter::new(command_limits_from(cfg)),
             unreachable_run: 0,
             et_lock_angles: None,
+            et_release: EtRelease::default(),
             fade_start_ns: None,
             forced_stop: false,
             finished: false,
             channels_p: [0.0; knee_core::CHANNELS],
             channels_s: [0.0; knee_core::CHANNELS],
             tuned: crate::tunables::ALL.map(|t| t.get(cfg)),
+            ramp_origin: 0,
+            ramp: ramp_factor(cfg.reference.ramp_in_strides, 0, None),
+            tare: None,
+            tare_seen: 0,
+            tare_done: None,
         })
     }
 
@@ -349,6 +575,7 @@ impl Controller {
             T::PidKd => self.pid.kd = value,
             T::TorqueFraction => self.p.torque_fraction = value,
             T::MassKg => self.p.mass_ratio = value / self.p.mass_config_kg,
+            T::RampInStrides => self.p.ramp_strides = value,
             T::PretensionMm => {
                 self.actuator = self
                     .actuator
@@ -418,7 +645,7 @@ impl Controller {
         let usable = started && bits & fault::SAFETY_MASK == 0;
 
         // 2. gait state and lock schedule (only on a frame that passed the checks)
-        let (state, locks, heel_strike) = if usable {
+        let (state, locks, heel_strike, sound_heel_strike) = if usable {
             for (d, v) in self.channels_p.iter_mut().zip(s.insole_prosthesis_n.iter()) {
                 *d = *v as f64;
             }
@@ -433,23 +660,44 @@ impl Controller {
             };
             let out =
                 self.gait.step(t_s, &GaitInputs { left, right, knee_angle_rad: s.knee_angle_rad });
+            if self.tare.is_some() {
+                self.feed_tare(&out);
+            }
             // A heel strike counts only where the machine took it as one (SW → ES or MS); a
             // contact edge in its fallback (e.g. standing up) is not a stride boundary.
             let hs = out.events.contains(knee_core::Events::HEEL_STRIKE)
                 && matches!(out.state, GaitState::EarlyStance | GaitState::MidStance);
-            (out.state, out.commands, hs)
+            // The sound heel strike as the machine takes it: MS → LS (double support).
+            let shs = out.events.contains(knee_core::Events::SOUND_HEEL_STRIKE)
+                && out.state == GaitState::LateStance;
+            (out.state, out.commands, hs, shs)
         } else {
-            (self.gait.state(), knee_core::LockCommands { wa_lock: true, et_lock: false }, false)
+            let safe = knee_core::LockCommands { wa_lock: true, et_lock: false };
+            (self.gait.state(), safe, false, false)
         };
 
         // 3. phase
         if heel_strike {
             self.phase.heel_strike(t_s);
         }
+        if sound_heel_strike {
+            self.phase.sound_heel_strike(t_s);
+        }
         let phase = if state == GaitState::Fallback { None } else { self.phase.phase(t_s) };
 
-        // 4. desired torque and the actuator's share
-        let scale = self.torque_scale(t_ns);
+        // 4. desired torque and the actuator's share (the fade and the ramp-in)
+        // Within one ramp the factor never falls: the phase estimate steps back a little when it
+        // re-anchors at the sound heel strike, and the torque must not dip with it. Without a
+        // phase (fallback) the factor holds; the torque is zero there anyway.
+        let r = ramp_factor(
+            self.p.ramp_strides,
+            self.phase.strikes().saturating_sub(self.ramp_origin),
+            phase,
+        );
+        if phase.is_some() {
+            self.ramp = self.ramp.max(r);
+        }
+        let scale = self.torque_scale(t_ns) * self.ramp;
         let tau_d = match phase {
             Some(ph) => {
                 scale
@@ -461,7 +709,7 @@ impl Controller {
         };
         // A frame that failed its checks contributes nothing (its values may be NaN).
         let (tau_et, tau_p) = if usable {
-            (self.et_share(s), self.parallel_torque(s.ankle_angle_rad))
+            (self.et_share(s, locks.et_lock, t_s), self.parallel_torque(s.ankle_angle_rad))
         } else {
             (0.0, 0.0)
         };
@@ -521,6 +769,12 @@ impl Controller {
         if m == mode::STOPPED {
             self.finished = true;
         }
+        if m != mode::RUNNING && m != mode::FADE_OUT {
+            // Starting or safe: the ramp-in starts again from the next heel strike.
+            self.ramp_origin = self.phase.strikes();
+            self.ramp = ramp_factor(self.p.ramp_strides, 0, None);
+        }
+        self.tick_tare(t_ns);
 
         let cmd = CommandFrame {
             mode: m,
@@ -558,16 +812,153 @@ impl Controller {
         (cmd, status)
     }
 
-    /// The ET cable's ankle torque (≤ 0) from the measured lock state.
-    fn et_share(&mut self, s: &SensorFrame) -> f64 {
-        let Some(c) = self.et else { return 0.0 };
-        if s.et_lock_state != lock::LOCKED {
-            self.et_lock_angles = None;
-            return 0.0;
+    /// The loop's fitting hand-off, once a cycle before [`Self::step`] (`crate::fitting`):
+    /// publishes a finished tare's outcome and the ramp factor, and takes a new tare request,
+    /// returned so that the loop records it (a replay starts it again before the same cycle).
+    /// No allocation, no lock: atomics only.
+    pub fn service_fitting(
+        &mut self,
+        sh: &crate::fitting::FittingShared,
+    ) -> Option<crate::fitting::TareRequest> {
+        sh.ramp_bits.store(self.ramp.to_bits(), std::sync::atomic::Ordering::Relaxed);
+        if let Some((id, o)) = self.tare_done.take() {
+            sh.publish(id, &o);
         }
-        let (k0, a0) = *self.et_lock_angles.get_or_insert((s.knee_angle_rad, s.ankle_angle_rad));
-        let t = c.state(s.knee_angle_rad, s.ankle_angle_rad, k0, a0).ankle_torque_nm;
-        if t.is_finite() { t } else { 0.0 }
+        let r = sh.pending(self.tare_seen)?;
+        self.tare_seen = r.id;
+        self.start_tare(r.id, r.foot, r.window_ns, r.min_samples);
+        Some(r)
+    }
+
+    /// Starts tare `id` of `foot` over `window_ns` of controller time from the next step,
+    /// needing `min_samples` unloaded frames (0 = the configuration's `insole.tare_*`). Replaces a
+    /// tare in progress.
+    pub fn start_tare(
+        &mut self,
+        id: u64,
+        foot: crate::fitting::Foot,
+        window_ns: u64,
+        min_samples: u64,
+    ) {
+        let w = if window_ns == 0 { self.p.tare_window_ns } else { window_ns };
+        let m = if min_samples == 0 { self.p.tare_min_samples } else { min_samples };
+        self.tare = Some(TareRun {
+            id,
+            foot,
+            acc: knee_core::TareAccumulator::default(),
+            window_ns: w.max(1),
+            end_ns: None,
+            min_samples: m.max(1),
+            loaded_sum_n: 0.0,
+            loaded_samples: 0,
+        });
+    }
+
+    /// A finished tare's outcome not yet handed to [`Self::service_fitting`] (for tests and
+    /// replays: taking it here means the loop will not publish it).
+    pub fn take_tare_outcome(&mut self) -> Option<(u64, crate::fitting::TareOutcome)> {
+        self.tare_done.take()
+    }
+
+    /// The ramp-in factor of the last step (module docs).
+    pub fn ramp(&self) -> f64 {
+        self.ramp
+    }
+
+    /// The insole calibration in force for the prosthesis (`true`) or the sound foot.
+    pub fn insole_calibration(&self, prosthesis: bool) -> knee_core::InsoleCalibration {
+        self.gait.calibration(prosthesis)
+    }
+
+    /// Adds this step's frame of the tared foot when it is unloaded (`crate::fitting`).
+    fn feed_tare(&mut self, out: &knee_core::Output) {
+        let off_n = self.gait.tunables().contact.off_n;
+        let Some(t) = self.tare.as_mut() else { return };
+        let (reading, raw) = match t.foot {
+            crate::fitting::Foot::Prosthesis => (&out.prosthesis, &self.channels_p),
+            crate::fitting::Foot::Sound => (&out.sound, &self.channels_s),
+        };
+        if !reading.valid {
+            return;
+        }
+        if !reading.contact && reading.force_n < off_n {
+            t.acc.add(raw);
+        } else {
+            t.loaded_sum_n += reading.force_n;
+            t.loaded_samples += 1;
+        }
+    }
+
+    /// Counts the tare's window down and, at its end, decides (`crate::fitting` module docs).
+    fn tick_tare(&mut self, t_ns: u64) {
+        use crate::fitting::{Foot, TareOutcome};
+        let Some(t) = self.tare.as_mut() else { return };
+        let end = *t.end_ns.get_or_insert(t_ns.saturating_add(t.window_ns));
+        if t_ns < end {
+            return;
+        }
+        let t = *t;
+        self.tare = None;
+        let prosthesis = t.foot == Foot::Prosthesis;
+        let limit_n = self.gait.tunables().contact.off_n;
+        let samples = t.acc.samples();
+        let outcome = match t.acc.mean() {
+            Some(mean) if samples >= t.min_samples => {
+                let rule = crate::config::channel_rule(t.foot.offset_key());
+                let bad =
+                    mean.iter().enumerate().find(|&(_, &v)| rule.is_some_and(|r| !r.accepts(v)));
+                let old = self.gait.calibration(prosthesis);
+                match (bad, old.with_offset(&mean)) {
+                    (Some((channel, &value)), _) => TareOutcome::BadOffset { channel, value },
+                    (None, Err(_)) => TareOutcome::BadOffset { channel: 0, value: f64::NAN },
+                    (None, Ok(cal)) => {
+                        let before: f64 = mean
+                            .iter()
+                            .zip(old.offset().iter().zip(old.gain_n_per_unit().iter()))
+                            .map(|(m, (o, g))| g * (m - o))
+                            .sum();
+                        self.gait.set_calibration(prosthesis, cal);
+                        TareOutcome::Done { offsets: mean, samples, unloaded_before_n: before }
+                    }
+                }
+            }
+            _ => {
+                let loaded_n = if t.loaded_samples > 0 {
+                    t.loaded_sum_n / t.loaded_samples as f64
+                } else {
+                    f64::NAN
+                };
+                if loaded_n >= limit_n {
+                    TareOutcome::Loaded {
+                        force_n: loaded_n,
+                        limit_n,
+                        samples,
+                        needed: t.min_samples,
+                    }
+                } else {
+                    TareOutcome::NoSwing { samples, needed: t.min_samples }
+                }
+            }
+        };
+        self.tare_done = Some((t.id, outcome));
+    }
+
+    /// The ET cable's ankle torque (≤ 0) the actuator's demand leaves out: the cable's model
+    /// torque from the measured lock state, handed over to the actuator across a commanded
+    /// release (module docs, stage 4; [`EtRelease`]).
+    fn et_share(&mut self, s: &SensorFrame, et_cmd: bool, t_s: f64) -> f64 {
+        let Some(c) = self.et else { return 0.0 };
+        let locked = s.et_lock_state == lock::LOCKED;
+        let live = if locked {
+            let (k0, a0) =
+                *self.et_lock_angles.get_or_insert((s.knee_angle_rad, s.ankle_angle_rad));
+            let t = c.state(s.knee_angle_rad, s.ankle_angle_rad, k0, a0).ankle_torque_nm;
+            if t.is_finite() { t } else { 0.0 }
+        } else {
+            self.et_lock_angles = None;
+            0.0
+        };
+        self.et_release.share(locked, et_cmd, live, t_s)
     }
 
     /// Parallel spring torque `T_p = −Σ kᵢ θⁱ` (Realmuto Eq. 4, ankle-core), N·m.
@@ -608,5 +999,95 @@ pub fn msg_state(s: GaitState) -> u32 {
         GaitState::MidStance => gait_state::MS,
         GaitState::LateStance => gait_state::LS,
         GaitState::Fallback => gait_state::FALLBACK,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_ramp_factor_is_k_plus_phase_over_n_and_off_at_zero() {
+        // Hand values of r = min(1, (k + φ)/N), k = strides − 1.
+        assert_eq!(ramp_factor(0.0, 0, None), 1.0, "off");
+        assert_eq!(ramp_factor(3.0, 0, Some(0.5)), 0.0, "before the first heel strike");
+        assert_eq!(ramp_factor(3.0, 2, None), 0.0, "no phase (stopped)");
+        assert_eq!(ramp_factor(4.0, 1, Some(0.5)), 0.125);
+        assert_eq!(ramp_factor(4.0, 3, Some(0.0)), 0.5);
+        assert_eq!(ramp_factor(4.0, 4, Some(0.999)), 3.999 / 4.0);
+        assert_eq!(ramp_factor(4.0, 5, Some(0.0)), 1.0);
+        assert_eq!(ramp_factor(2.5, 9, Some(0.3)), 1.0);
+    }
+
+    #[test]
+    fn after_the_sound_heel_strike_the_phase_runs_at_this_strides_own_rate() {
+        let mut p = PhaseEstimator::new(1.0, 0.6, 2.5, 0.5);
+        // A 1 s stride with the sound heel strike at 0.5 s: φ̂_s = 0.5.
+        p.heel_strike(0.0);
+        p.sound_heel_strike(0.5);
+        assert_eq!(p.sound_phase(), None, "learned when the stride completes");
+        p.heel_strike(1.0);
+        assert_eq!(p.sound_phase(), Some(0.5));
+        assert_eq!(p.stride_s(), 1.0);
+        // A slower stride: before its sound heel strike, the mean rate (T̂ = 1 s).
+        assert_eq!(p.phase(1.5), Some(0.5));
+        // Sound heel strike at 1.55 s: T_c = 0.55 / 0.5 = 1.1 s; at 1.66 s, 0.5 + 0.11/1.1.
+        p.sound_heel_strike(1.55);
+        assert!((p.phase(1.66).unwrap() - 0.6).abs() < 1e-12);
+        // The stride's end at its own rate: held just below 1.
+        assert_eq!(p.phase(2.1), Some(LATE_STRIDE_PHASE));
+        // It completes at 2.1 s: T̂ = 1 + 0.5 (1.1 − 1) = 1.05 s; φ̂_s = 0.5 + 0.5 (0.5 − 0.5).
+        p.heel_strike(2.1);
+        assert!((p.stride_s() - 1.05).abs() < 1e-12);
+        assert!((p.sound_phase().unwrap() - 0.5).abs() < 1e-12);
+        // A stride without a sound heel strike: the mean rate throughout.
+        assert!((p.phase(2.1 + 0.7).unwrap() - 0.7 / 1.05).abs() < 1e-12);
+    }
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() < 1e-9
+    }
+
+    #[test]
+    fn the_et_release_hands_the_cable_torque_over_linearly_around_the_measured_latency() {
+        let mut r = EtRelease::default();
+        // Lock commanded at 0.50 s, the pawl locks at 0.53 s: L̂ = 30 ms.
+        assert_eq!(r.share(false, true, 0.0, 0.50), 0.0);
+        assert_eq!(r.share(true, true, -30.0, 0.53), -30.0);
+        assert!(close(r.latency_s().unwrap(), 0.03));
+        // Unlock commanded at 1.0 s: w = 1 − (t − 1.0)/(2 · 0.03).
+        assert!(close(r.share(true, false, -36.0, 1.0), -36.0));
+        assert!(close(r.share(true, false, -38.0, 1.015), 0.75 * -38.0));
+        // The pawl opens at 1.03 s (measured latency 30 ms): the last locked torque, −38 N·m,
+        // frozen, at w = 0.5; then 0.25 at 1.045 s and nothing from 1.06 s.
+        assert!(close(r.share(false, false, 0.0, 1.03), -19.0));
+        assert!(close(r.share(false, false, 0.0, 1.045), -9.5));
+        assert_eq!(r.share(false, false, 0.0, 1.06), 0.0);
+        assert_eq!(r.share(false, false, 0.0, 1.07), 0.0);
+        // A second release 40 ms after its command: L̂ = 0.03 + 0.5 (0.04 − 0.03) = 35 ms.
+        r.share(false, true, 0.0, 2.0);
+        r.share(true, true, -20.0, 2.03);
+        r.share(true, false, -20.0, 2.5);
+        r.share(false, false, 0.0, 2.54);
+        assert!(close(r.latency_s().unwrap(), 0.035));
+    }
+
+    #[test]
+    fn before_any_latency_is_measured_the_cable_torque_is_compensated_until_the_release() {
+        // A pawl found locked (no lock command seen): the live torque until the release; the
+        // release itself measures L̂ = 30 ms, so from there on the hand-over runs: w = 0.5 at
+        // the release (half the step), 0 at 2L̂ after the command.
+        let mut r = EtRelease::default();
+        assert_eq!(r.share(true, true, -30.0, 0.0), -30.0);
+        assert_eq!(r.share(true, false, -35.0, 0.01), -35.0);
+        assert_eq!(r.share(true, false, -35.0, 0.03), -35.0);
+        assert!(close(r.share(false, false, 0.0, 0.04), -17.5));
+        assert!(close(r.latency_s().unwrap(), 0.03), "the release itself is learned");
+        assert_eq!(r.share(false, false, 0.0, 0.07), 0.0);
+        // A "latency" beyond ET_LATENCY_MAX_S (the pawl's own late release) is not learned.
+        let mut r = EtRelease::default();
+        r.share(true, false, -30.0, 0.0);
+        r.share(false, false, 0.0, 0.5);
+        assert_eq!(r.latency_s(), None);
     }
 }

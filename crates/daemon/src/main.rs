@@ -6,6 +6,7 @@
 //! ankled check-config FILE                                         # validate, print nothing else
 //! ankled print-default-config                                      # the embedded default TOML
 //! ankled ctl [--socket PATH] [--json] get [KEY] | set KEY VALUE | status | record start|stop
+//!            | tare [--foot prosthesis|sound] | save
 //! ```
 //! Exit codes: 0 success, 2 bad configuration (nothing started), 1 any other failure.
 
@@ -15,7 +16,7 @@
 
 use ankled::cli::{self, CliError, RunArgs, WalkArgs};
 use ankled::config::DEFAULT_TOML;
-use ankled::control::protocol::{RecordAction, Request, SetValue};
+use ankled::control::protocol::{RecordAction, Request, SetValue, TareFoot};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -66,6 +67,13 @@ enum Cmd {
         /// events.
         #[arg(long)]
         trial: Option<PathBuf>,
+        /// Write a PNG of the scored stride to this file: top, the mean over the strides by gait
+        /// phase of the reference (grey), the demanded actuator torque (blue), the actuator's
+        /// true torque (red) and the true ankle torque (green), grid 10 % × 20 N·m; bottom, the
+        /// error profile by 1 % of phase, % of peak torque: actuator RMS (red) and peak (orange),
+        /// ankle RMS (green) and peak (blue), grid 10 % × 5 %.
+        #[arg(long)]
+        plot: Option<PathBuf>,
     },
     /// Validate a configuration file.
     CheckConfig { file: PathBuf },
@@ -121,6 +129,15 @@ enum CtlOp {
         #[arg(value_parser = ["start", "stop"])]
         action: String,
     },
+    /// Tare an insole: the loop averages its channels over the unloaded (swing) frames of
+    /// `insole.tare_window_ms` and installs them as offsets; refused while the foot is loaded.
+    Tare {
+        #[arg(long, default_value = "prosthesis", value_parser = ["prosthesis", "sound"])]
+        foot: String,
+    },
+    /// Write the live-tuned values (tunables, tare offsets) to `control.overlay_path`
+    /// atomically; `ankled run` loads them over the configuration file on start.
+    Save,
 }
 
 #[derive(Debug, Subcommand)]
@@ -156,6 +173,7 @@ fn main() -> ExitCode {
         sim_arg: vec![],
         record: None,
         trial: None,
+        plot: None,
     }) {
         Cmd::Run { config, instance, max_cycles, record } => {
             let args = RunArgs { config, instance, max_cycles, record };
@@ -180,8 +198,16 @@ fn main() -> ExitCode {
                 Err(e) => fail("ankled", &e),
             }
         }
-        Cmd::Walk { config, strides, motor, sim_arg, record, trial } => {
-            match cli::walk(WalkArgs { config, strides, motor, sim_args: sim_arg, record, trial }) {
+        Cmd::Walk { config, strides, motor, sim_arg, record, trial, plot } => {
+            match cli::walk(WalkArgs {
+                config,
+                strides,
+                motor,
+                sim_args: sim_arg,
+                record,
+                trial,
+                plot,
+            }) {
                 Ok(s) => {
                     println!("{s}");
                     if s.daemon_exit == Some(0) { ExitCode::SUCCESS } else { ExitCode::FAILURE }
@@ -253,5 +279,9 @@ fn ctl_request(op: CtlOp) -> Request {
         CtlOp::Record { action } => Request::Record {
             action: if action == "start" { RecordAction::Start } else { RecordAction::Stop },
         },
+        CtlOp::Tare { foot } => Request::Tare {
+            foot: if foot == "sound" { TareFoot::Sound } else { TareFoot::Prosthesis },
+        },
+        CtlOp::Save => Request::Save,
     }
 }

@@ -104,6 +104,98 @@ pub struct Tracking {
     pub peak_pct: f64,
 }
 
+/// Gait-phase bins of the tracking profile: 10 % of the stride each.
+pub const PHASE_BINS: usize = 10;
+
+/// The tracking errors in one gait-phase bin `[i/10, (i+1)/10)` of the true phase.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PhaseBin {
+    /// Running cycles scored in the bin.
+    pub cycles: usize,
+    /// Actuator torque error (true `T(α, P)` − demanded), N·m and % of the peak reference.
+    pub actuator: Tracking,
+    /// Ankle torque against the reference at the true phase.
+    pub ankle: Tracking,
+    /// Cycles in the bin with the driver's current limit or the voltage line clipping.
+    pub clipped: usize,
+}
+
+/// The cycles (in the scoring window, running) where a limit clipped what the controller asked:
+/// the drive's current limit (the driver's peak current), the drive's voltage line
+/// `|R I + k_e ω| = V_s` (the speed the supply allows at that current: the motor's speed
+/// limit), and the controller's own velocity-command and rate limits (`[limits]`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Saturation {
+    /// Running cycles scored.
+    pub cycles: usize,
+    /// Cycles the driver's current limit clipped (`|I| = I_max`).
+    pub current: usize,
+    /// Cycles the supply voltage clipped (`|V| = V_s`: the speed limit at that current).
+    pub voltage: usize,
+    /// Cycles whose velocity command sat at `limits.motor_velocity_max_rad_s`.
+    pub command_velocity: usize,
+    /// Cycles whose command moved by `limits.motor_accel_max_rad_s2 · dt` (the rate limit).
+    pub command_rate: usize,
+    /// Strides (of those scored) with at least one current or voltage clip.
+    pub strides_clipped: usize,
+    /// Largest `|I|`, A, and `|V|`, V, over the window, with the limits.
+    pub peak_current_a: f64,
+    pub current_limit_a: f64,
+    pub peak_voltage_v: f64,
+    pub supply_voltage_v: f64,
+}
+
+/// The walk's motor power and energy against the ideal stride (module docs, "Power").
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PowerComparison {
+    /// Positive mechanical work at the moment arm `Σ max(T φ̇, 0) dt` per stride, J: walked.
+    pub work_j: f64,
+    /// The same for the ideal stride, J.
+    pub ideal_work_j: f64,
+    /// Peak `|T φ̇|`, W: walked and ideal.
+    pub peak_power_w: f64,
+    pub ideal_peak_power_w: f64,
+    /// Electrical energy drawn per stride (positive `V I`), J: walked, and the motor model's
+    /// prediction for the ideal trajectory.
+    pub electrical_j: f64,
+    pub ideal_electrical_j: f64,
+    /// Ideal samples beyond the MACCEPA's reach (the ideal saturates there too).
+    pub ideal_unreachable: usize,
+    /// What the ideal trajectory asks of the motor model against its limits: peak and RMS
+    /// current (A), peak shaft speed (rad/s), peak voltage (V). A demand above its limit means
+    /// the drive cannot deliver the ideal stride (and the electrical prediction assumes it can).
+    pub ideal_peak_current: ankle_core::motor::Limit,
+    pub ideal_rms_current: ankle_core::motor::Limit,
+    pub ideal_peak_speed: ankle_core::motor::Limit,
+    pub ideal_peak_voltage: ankle_core::motor::Limit,
+    /// Whether the ideal could be computed (a window with at least one stride).
+    pub valid: bool,
+}
+
+impl PowerComparison {
+    /// Walked / ideal positive work.
+    pub fn work_ratio(&self) -> f64 {
+        self.work_j / self.ideal_work_j
+    }
+    /// Walked / ideal peak mechanical power.
+    pub fn peak_power_ratio(&self) -> f64 {
+        self.peak_power_w / self.ideal_peak_power_w
+    }
+    /// Walked / predicted electrical energy.
+    pub fn electrical_ratio(&self) -> f64 {
+        self.electrical_j / self.ideal_electrical_j
+    }
+}
+
+/// Samples per stride of the ideal stride the walk's power is compared with: 1 ms bins at a 1 s
+/// stride (the controller's period), well inside the stride analysis's converged range
+/// (`ankle_core::maccepa::DEFAULT_STRIDE_SAMPLES` = 2000 agrees with 5000 to 0.2 %).
+pub const IDEAL_STRIDE_SAMPLES: usize = 1000;
+
+/// The ET release in the ideal stride ends where the mean passive share falls by less than this
+/// per bin, N·m (well below the ≈ 10 N·m per bin of the release step).
+pub const RELEASE_SETTLED_NM: f64 = 0.5;
+
 /// The scored run.
 #[derive(Debug, Clone, Default)]
 pub struct WalkSummary {
@@ -121,6 +213,15 @@ pub struct WalkSummary {
     pub peak_reference_nm: f64,
     pub actuator: Tracking,
     pub ankle: Tracking,
+    /// The tracking errors by true gait phase (module docs, "Tracking profile").
+    pub profile: [PhaseBin; PHASE_BINS],
+    /// Cycles the drive or the command limiter clipped (module docs, "Saturation").
+    pub saturation: Saturation,
+    /// Mechanical power and work at the moment arm, and electrical energy, against the ideal
+    /// (module docs, "Power").
+    pub power: PowerComparison,
+    /// The scoring window, true heel strike to true heel strike, ns.
+    pub window_ns: (u64, u64),
     pub wa_lock_delay_ms_mean: f64,
     pub et_lock_pct_mean: f64,
     pub et_unlock_pct_mean: f64,
@@ -259,6 +360,212 @@ fn tracking(errors: &[f64], peak_ref: f64) -> Tracking {
     }
 }
 
+/// The bin of true phase `phase` in [0, 1) (a phase of 1 or more falls in the last bin).
+pub fn phase_bin(phase: f64) -> usize {
+    if phase.is_finite() && phase > 0.0 {
+        ((phase * PHASE_BINS as f64) as usize).min(PHASE_BINS - 1)
+    } else {
+        0
+    }
+}
+
+/// Relative tolerance of the saturation tests: a value within this fraction of its limit sits
+/// at the limit. The current clamp is exact (`|I| = I_max` to rounding); the voltage is
+/// evaluated with the motor speed at the end of the simulator's last sub-step, which has moved
+/// on from the speed the clamp used by at most `k_e Δω` (≈ 1 % of `V_s` for one 250 µs sub-step at
+/// the EC-4pole's 100 A), so 1 % counts every clamped cycle as clipped.
+pub const CLIP_TOLERANCE: f64 = 0.01;
+
+/// The drive's and the command's limits, for the saturation tests.
+#[derive(Debug, Clone, Copy)]
+struct ClipTest {
+    kt: f64,
+    r: f64,
+    current_limit_a: f64,
+    supply_v: f64,
+    command_velocity_max: f64,
+    command_step_max: f64,
+}
+
+impl ClipTest {
+    fn new(cfg: &Config) -> Self {
+        let m = crate::si::drive_from(cfg)
+            .map(|d| d.motor())
+            .unwrap_or_else(|_| cfg.motor.choice.motor());
+        Self {
+            kt: m.torque_constant_nm_per_a,
+            r: m.resistance_ohm,
+            current_limit_a: cfg.motor.choice.driver_peak_current_a(),
+            supply_v: m.supply_voltage_v,
+            command_velocity_max: cfg.limits.motor_velocity_max_rad_s,
+            command_step_max: cfg.limits.motor_accel_max_rad_s2 / cfg.sim.rate_hz,
+        }
+    }
+    /// (current clipped, voltage clipped, current A, voltage V) of a truth frame.
+    fn test(&self, t: &TruthFrame) -> (bool, bool, f64, f64) {
+        let i = t.motor_torque_nm / self.kt;
+        let v = self.r * i + self.kt * t.motor_velocity_rad_s;
+        let cur = i.abs() >= self.current_limit_a * (1.0 - 1e-9);
+        let volt = v.abs() >= self.supply_v * (1.0 - CLIP_TOLERANCE);
+        (cur, volt, i, v)
+    }
+}
+
+/// The walk's power against the ideal stride (module docs, "Power"): the walked stride averaged
+/// over the window in [`IDEAL_STRIDE_SAMPLES`] bins of true phase (ankle angle θ, and the torque
+/// the actuator must supply: the reference less the ET cable's and the parallel spring's true
+/// shares), tracked by ankle-core's stride analysis (`maccepa::Tracking`, the configured
+/// pretension), and the motor model (`motor::Drive::trajectory`) on that ideal.
+fn power_comparison(
+    cfg: &Config,
+    win: &[&TruthFrame],
+    strides: f64,
+    stride_s: f64,
+) -> PowerComparison {
+    let mut out = PowerComparison::default();
+    if win.len() < 2 || !(stride_s > 0.0) {
+        return out;
+    }
+    // The walked stride: positive work T φ̇ at the moment arm, and peak |T φ̇|.
+    let (mut work, mut peak) = (0.0f64, 0.0f64);
+    for w in win.windows(2) {
+        if w[1].seq != w[0].seq + 1 {
+            continue;
+        }
+        // The simulator's physics advances one period per truth frame whatever the wall clock
+        // did (its publication time jitters with the machine), so φ̇ is over that period.
+        let dt = 1.0 / cfg.sim.rate_hz;
+        let phi_dot = (w[1].moment_arm_angle_rad - w[0].moment_arm_angle_rad) / dt;
+        let p = 0.5 * (w[0].actuator_torque_nm + w[1].actuator_torque_nm) * phi_dot;
+        work += p.max(0.0) * dt;
+        peak = peak.max(p.abs());
+    }
+    out.work_j = work / strides;
+    out.peak_power_w = peak;
+    let Some((ideal, traj)) = ideal_stride(cfg, win, stride_s) else { return out };
+    out.ideal_work_j = ideal.positive_energy_j;
+    out.ideal_peak_power_w = ideal.peak_power_w;
+    out.ideal_unreachable = ideal.unreachable_samples;
+    out.ideal_electrical_j = traj.electrical_energy_j;
+    out.ideal_peak_current = traj.peak_current;
+    out.ideal_rms_current = traj.rms_current;
+    out.ideal_peak_speed = traj.peak_speed;
+    out.ideal_peak_voltage = traj.peak_voltage;
+    out.valid = true;
+    out
+}
+
+/// The ideal stride of a scoring window ([`power_comparison`]): ankle-core's stride analysis
+/// on the window's mean stride ([`IDEAL_STRIDE_SAMPLES`] bins of true phase; `None` if a bin is
+/// empty), the ET cable's release ramped over the pawl's latency as knee-core's stride analysis
+/// has it, and the motor model on it.
+pub fn ideal_stride(
+    cfg: &Config,
+    win: &[&TruthFrame],
+    stride_s: f64,
+) -> Option<(ankle_core::maccepa::Tracking, ankle_core::motor::MotorTrajectory)> {
+    use ankle_core::interp::PeriodicSpline;
+    use ankle_core::maccepa::{Tracking as Stride, TrackingInput};
+    let n = IDEAL_STRIDE_SAMPLES;
+    let (mut theta, mut reference, mut share, mut count) =
+        (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0usize; n]);
+    for t in win {
+        let b = ((t.phase * n as f64) as usize).min(n - 1);
+        theta[b] += t.ankle_angle_rad;
+        reference[b] += t.reference_torque_nm;
+        share[b] += t.ankle_torque_nm - t.actuator_torque_nm;
+        count[b] += 1;
+    }
+    if count.contains(&0) || !(stride_s > 0.0) {
+        return None;
+    }
+    for b in 0..n {
+        let c = count[b] as f64;
+        theta[b] /= c;
+        reference[b] /= c;
+        share[b] /= c;
+    }
+    // The pawl lets go at once in the simulator, a step the lever cannot follow; the stride
+    // analysis (knee-core's energy transfer) unloads the cable over the servo latency instead:
+    // the largest one-bin drop of the passive share is ramped over `sim.lock_latency_ms`.
+    let drop = (0..n)
+        .map(|b| (b, share[b].abs() - share[(b + 1) % n].abs()))
+        .max_by(|x, y| x.1.total_cmp(&y.1));
+    let ramp = ((cfg.sim.lock_latency_ms * 1e-3 / stride_s) * n as f64).round() as usize;
+    if let Some((b0, d)) = drop
+        && d > 0.0
+        && ramp > 1
+    {
+        // The whole drop: back to where |share| stops rising, on to where it stops falling
+        // (by more than RELEASE_SETTLED_NM a bin).
+        let m = |b: usize| share[b % n].abs();
+        let mut start = b0 + n;
+        while start > b0 && m(start - 1) > m(start) {
+            start -= 1;
+        }
+        let mut fall_end = b0 + n + 1;
+        while fall_end < b0 + 2 * n && m(fall_end + 1) < m(fall_end) - RELEASE_SETTLED_NM {
+            fall_end += 1;
+        }
+        let end = (start + ramp + 1).max(fall_end + 1);
+        let (from, to) = (share[start % n], share[end % n]);
+        let len = (end - start) as f64;
+        for b in start + 1..end {
+            share[b % n] = from + (to - from) * (b - start) as f64 / len;
+        }
+    }
+    let tau: Vec<f64> = reference.iter().zip(&share).map(|(r, e)| r - e).collect();
+    let time: Vec<f64> = (0..n).map(|b| stride_s * (b as f64 + 0.5) / n as f64).collect();
+    let weights = vec![stride_s / n as f64; n];
+    let theta_sp = PeriodicSpline::new(&time, &theta, stride_s).ok()?;
+    let theta_dot: Vec<f64> = time.iter().map(|&x| theta_sp.eval_with_slope(x).1).collect();
+    let at = crate::si::maccepa_from(cfg).ok()?;
+    let inp = TrackingInput {
+        time_s: &time,
+        stride_s,
+        theta_rad: &theta,
+        theta_velocity_rad_s: &theta_dot,
+        torque_nm: &tau,
+        weights_s: &weights,
+    };
+    let ideal = Stride::track(&at, &inp).ok()?;
+    let v_sp = PeriodicSpline::new(&time, &ideal.phi_velocity_rad_s, stride_s).ok()?;
+    let accel: Vec<f64> = time.iter().map(|&x| v_sp.eval_with_slope(x).1).collect();
+    let drive = crate::si::drive_from(cfg).ok()?;
+    let traj =
+        drive.trajectory(&ideal.phi_velocity_rad_s, &ideal.torque_nm, &accel, &weights).ok()?;
+    Some((ideal, traj))
+}
+
+/// Runs the controller and the simulator in one process with the sensor-triggered cycle's
+/// one-period pipeline as the driver has it: at each tick the driver samples (frame `k`), the
+/// controller steps on that frame, and the driver applies its command for the physics of the
+/// period that follows (`k → k+1`), so every command acts within the period of its sample.
+/// Walks `strides` after the warm-up stride, deterministic (the configuration's seed), faster
+/// than real time; the recording scores with [`score`] like a process walk's (no timing figures).
+pub fn record_in_process(cfg: &Config, strides: u64) -> anyhow::Result<Recording> {
+    let mut ctl = crate::controller::Controller::new(cfg)?;
+    let mut sim = crate::sim::Simulator::new(cfg)?;
+    let period = (1e9 / cfg.sim.rate_hz) as u64;
+    // A generous bound: standing, then every stride at its longest (+50 %).
+    let max_cycles = ((cfg.sim.stand_s + 1.5 * (strides + 2) as f64 * cfg.sim.stride_s)
+        * cfg.sim.rate_hz) as u64;
+    let mut rec = Recording::default();
+    for k in 1..=max_cycles {
+        let t = k * period;
+        let out = sim.step(t);
+        let (cmd, st) = ctl.step(t, &out.sensor);
+        sim.command(&cmd);
+        rec.truth.push(out.truth);
+        rec.status.push(st);
+        rec.commands.push(cmd);
+        if sim.strides() > strides {
+            break;
+        }
+    }
+    Ok(rec)
+}
+
 /// Scores a recording (module docs).
 pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     let mut s = WalkSummary {
@@ -295,6 +602,7 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     let t_end = true_hs.last().map_or(t_start, |h| h.0);
     s.strides_scored = s.strides_walked.saturating_sub(stride_start);
     let in_win = |t: u64| t >= t_start && t < t_end;
+    s.window_ns = (t_start, t_end);
 
     let win_true: Vec<u64> =
         true_hs.iter().map(|h| h.0).filter(|&t| t >= t_start && t <= t_end).collect();
@@ -332,7 +640,13 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     let mut n = 0usize;
     let mut act_err = Vec::new();
     let mut ankle_err = Vec::new();
+    let mut bin_act: [Vec<f64>; PHASE_BINS] = Default::default();
+    let mut bin_ankle: [Vec<f64>; PHASE_BINS] = Default::default();
     let mut peak_ref = 0.0f64;
+    let clip = ClipTest::new(cfg);
+    let cmd_by_seq: HashMap<u64, usize> =
+        rec.commands.iter().enumerate().map(|(i, c)| (c.seq, i)).collect();
+    let mut clipped_strides = std::collections::BTreeSet::new();
     for st in &rec.status {
         let Some(&i) = by_seq.get(&st.sensor_seq) else { continue };
         let tr = &truth[i];
@@ -344,8 +658,42 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
             agree += 1;
         }
         if st.mode == mode::RUNNING {
-            act_err.push(tr.actuator_torque_nm - st.actuator_torque_nm);
-            ankle_err.push(tr.ankle_torque_nm - tr.reference_torque_nm);
+            let (ea, ek) = (
+                tr.actuator_torque_nm - st.actuator_torque_nm,
+                tr.ankle_torque_nm - tr.reference_torque_nm,
+            );
+            act_err.push(ea);
+            ankle_err.push(ek);
+            let b = phase_bin(tr.phase);
+            bin_act[b].push(ea);
+            bin_ankle[b].push(ek);
+            // Saturation: the drive at the truth frame answering this cycle's command (the next
+            // sample), and the command itself.
+            let sat = &mut s.saturation;
+            sat.cycles += 1;
+            if let Some(next) = by_seq.get(&(st.sensor_seq + 1)).map(|&j| &truth[j]) {
+                let (cur, volt, i_a, v_v) = clip.test(next);
+                sat.peak_current_a = sat.peak_current_a.max(i_a.abs());
+                sat.peak_voltage_v = sat.peak_voltage_v.max(v_v.abs());
+                sat.current += cur as usize;
+                sat.voltage += volt as usize;
+                if cur || volt {
+                    s.profile[b].clipped += 1;
+                    clipped_strides.insert(tr.strides);
+                }
+            }
+            if let Some(&c) = cmd_by_seq.get(&st.seq) {
+                let w = rec.commands[c].motor_velocity_rad_s;
+                if w.abs() >= clip.command_velocity_max * (1.0 - CLIP_TOLERANCE) {
+                    sat.command_velocity += 1;
+                }
+                if let Some(&p) = cmd_by_seq.get(&(st.seq - 1))
+                    && (w - rec.commands[p].motor_velocity_rad_s).abs()
+                        >= clip.command_step_max * (1.0 - CLIP_TOLERANCE)
+                {
+                    sat.command_rate += 1;
+                }
+            }
         }
         s.stride_estimate_s = st.stride_s;
     }
@@ -354,8 +702,17 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     }
     s.peak_reference_nm = peak_ref;
     s.state_agreement = if n > 0 { agree as f64 / n as f64 } else { 0.0 };
-    s.actuator = tracking(&act_err, peak_ref.max(MIN_PEAK_REFERENCE_NM));
-    s.ankle = tracking(&ankle_err, peak_ref.max(MIN_PEAK_REFERENCE_NM));
+    let pr = peak_ref.max(MIN_PEAK_REFERENCE_NM);
+    s.actuator = tracking(&act_err, pr);
+    s.ankle = tracking(&ankle_err, pr);
+    for (b, bin) in s.profile.iter_mut().enumerate() {
+        bin.cycles = bin_act[b].len();
+        bin.actuator = tracking(&bin_act[b], pr);
+        bin.ankle = tracking(&bin_ankle[b], pr);
+    }
+    s.saturation.strides_clipped = clipped_strides.len();
+    s.saturation.current_limit_a = clip.current_limit_a;
+    s.saturation.supply_voltage_v = clip.supply_v;
 
     // Motor energy and power, stride times, lock timing.
     let dt = 1.0 / cfg.sim.rate_hz;
@@ -370,6 +727,8 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     if !strides.is_empty() {
         s.stride_true_mean_s = strides.iter().sum::<f64>() / strides.len() as f64;
     }
+    s.power = power_comparison(cfg, &win, strides_in_win, s.stride_true_mean_s);
+    s.power.electrical_j = s.motor_energy_j_per_stride;
     let mut wa_delays = Vec::new();
     let mut et_on = Vec::new();
     let mut et_off = Vec::new();
@@ -449,6 +808,91 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     s
 }
 
+fn finite_values(v: &[Vec<f64>]) -> impl Iterator<Item = f64> + '_ {
+    v.iter().flatten().copied().filter(|x| x.is_finite())
+}
+
+/// Phase bins of the `--plot` figure: 1 % of the stride each.
+pub const PLOT_BINS: usize = 100;
+
+/// The `ankled walk --plot` figure as PNG bytes (`crate::plot`; what each colour is: the
+/// `--plot` help). Over the scoring window's running cycles, binned by true phase
+/// ([`PLOT_BINS`]): top, the mean reference, demanded actuator torque, true actuator torque and
+/// true ankle torque, N·m; bottom, the RMS and peak of the actuator and ankle errors, % of the
+/// peak reference (as [`score`] computes them).
+pub fn plot_png(rec: &Recording, cfg: &Config) -> Vec<u8> {
+    use crate::plot::{Canvas, Panel, colour};
+    let s = score(rec, cfg);
+    let (t0, t1) = s.window_ns;
+    let by_seq: HashMap<u64, usize> =
+        rec.truth.iter().enumerate().map(|(i, t)| (t.seq, i)).collect();
+    let n = PLOT_BINS;
+    let mut sum = vec![[0.0f64; 4]; n];
+    let mut sq = vec![[0.0f64; 2]; n];
+    let mut peak = vec![[0.0f64; 2]; n];
+    let mut count = vec![0usize; n];
+    for st in rec.status.iter().filter(|st| st.mode == mode::RUNNING) {
+        let Some(&i) = by_seq.get(&st.sensor_seq) else { continue };
+        let tr = &rec.truth[i];
+        if tr.t_ns < t0 || tr.t_ns >= t1 {
+            continue;
+        }
+        let b = ((tr.phase * n as f64) as usize).min(n - 1);
+        let v = [
+            tr.reference_torque_nm,
+            st.actuator_torque_nm,
+            tr.actuator_torque_nm,
+            tr.ankle_torque_nm,
+        ];
+        for k in 0..4 {
+            sum[b][k] += v[k];
+        }
+        let e = [
+            tr.actuator_torque_nm - st.actuator_torque_nm,
+            tr.ankle_torque_nm - tr.reference_torque_nm,
+        ];
+        for k in 0..2 {
+            sq[b][k] += e[k] * e[k];
+            peak[b][k] = peak[b][k].max(e[k].abs());
+        }
+        count[b] += 1;
+    }
+    let pr = s.peak_reference_nm.max(MIN_PEAK_REFERENCE_NM);
+    let x: Vec<f64> = (0..n).map(|b| 100.0 * (b as f64 + 0.5) / n as f64).collect();
+    let series = |f: &dyn Fn(usize) -> f64| -> Vec<f64> {
+        (0..n).map(|b| if count[b] > 0 { f(b) } else { f64::NAN }).collect()
+    };
+    let mean = |k: usize| series(&|b| sum[b][k] / count[b] as f64);
+    let rms = |k: usize| series(&|b| 100.0 * (sq[b][k] / count[b] as f64).sqrt() / pr);
+    let pk = |k: usize| series(&|b| 100.0 * peak[b][k] / pr);
+    let torques: Vec<Vec<f64>> = (0..4).map(mean).collect();
+    let errors = [rms(0), pk(0), rms(1), pk(1)];
+    let (lo, hi) = finite_values(&torques).fold((0.0f64, 0.0f64), |(a, b), x| (a.min(x), b.max(x)));
+    let e_hi = finite_values(&errors).fold(5.0f64, f64::max);
+    let (w, h) = (1000usize, 700usize);
+    let mut c = Canvas::new(w, h);
+    let top = Panel {
+        x0: 40,
+        y0: 20,
+        w: w - 60,
+        h: 400,
+        x_min: 0.0,
+        x_max: 100.0,
+        y_min: (lo / 20.0).floor() * 20.0 - 10.0,
+        y_max: (hi / 20.0).ceil() * 20.0 + 10.0,
+    };
+    let bottom = Panel { y0: 450, h: 230, y_min: 0.0, y_max: (e_hi / 5.0).ceil() * 5.0, ..top };
+    c.frame(&top, 10.0, 20.0);
+    c.frame(&bottom, 10.0, 5.0);
+    for (v, col) in torques.iter().zip([colour::GREY, colour::BLUE, colour::RED, colour::GREEN]) {
+        c.polyline(&top, &x, v, col);
+    }
+    for (v, col) in errors.iter().zip([colour::RED, colour::ORANGE, colour::GREEN, colour::BLUE]) {
+        c.polyline(&bottom, &x, v, col);
+    }
+    c.to_png()
+}
+
 /// The daemon's missed-sample count from its exit line (`… missed samples N; …`).
 pub fn missed_samples(stderr: &str) -> Option<u64> {
     let line = stderr.lines().rev().find(|l| l.contains("ankled: stopped after"))?;
@@ -506,6 +950,92 @@ impl fmt::Display for WalkSummary {
         )?;
         writeln!(
             f,
+            "tracking by gait phase (RMS / peak, % of peak torque; cycles clipped by the drive):"
+        )?;
+        for (b, bin) in self.profile.iter().enumerate() {
+            writeln!(
+                f,
+                "  {:>3}–{:<3}%: actuator {:5.1} / {:5.1}, ankle {:5.1} / {:5.1}; clipped {} of {}",
+                10 * b,
+                10 * (b + 1),
+                bin.actuator.rms_pct,
+                bin.actuator.peak_pct,
+                bin.ankle.rms_pct,
+                bin.ankle.peak_pct,
+                bin.clipped,
+                bin.cycles
+            )?;
+        }
+        let sat = &self.saturation;
+        writeln!(
+            f,
+            "saturation: of {} running cycles, the driver's current limit ({:.0} A) clipped {} and the \
+             supply ({:.0} V, the speed limit) {} (peaks {:.1} A, {:.1} V), in {} of {} strides; \
+             the command's velocity limit held {}, its rate limit {}",
+            sat.cycles,
+            sat.current_limit_a,
+            sat.current,
+            sat.supply_voltage_v,
+            sat.voltage,
+            sat.peak_current_a,
+            sat.peak_voltage_v,
+            sat.strides_clipped,
+            self.strides_scored,
+            sat.command_velocity,
+            sat.command_rate
+        )?;
+        let pw = &self.power;
+        if pw.valid {
+            writeln!(
+                f,
+                "power vs the ideal stride: work at the moment arm {:.1} J vs {:.1} J per stride \
+                 ({:.2}×), peak {:.0} W vs {:.0} W ({:.2}×); electrical {:.1} J vs {:.1} J predicted \
+                 ({:.2}×){}",
+                pw.work_j,
+                pw.ideal_work_j,
+                pw.work_ratio(),
+                pw.peak_power_w,
+                pw.ideal_peak_power_w,
+                pw.peak_power_ratio(),
+                pw.electrical_j,
+                pw.ideal_electrical_j,
+                pw.electrical_ratio(),
+                if pw.ideal_unreachable > 0 {
+                    format!(" ({} ideal samples beyond the MACCEPA's reach)", pw.ideal_unreachable)
+                } else {
+                    String::new()
+                }
+            )?;
+            let lim = |l: &ankle_core::motor::Limit| {
+                format!("{:.1}/{:.1}{}", l.demand, l.limit, if l.ok() { "" } else { " OVER" })
+            };
+            writeln!(
+                f,
+                "ideal stride on the motor model: peak current {} A, RMS current {} A, speed {} \
+                 rad/s, voltage {} V{}",
+                lim(&pw.ideal_peak_current),
+                lim(&pw.ideal_rms_current),
+                lim(&pw.ideal_peak_speed),
+                lim(&pw.ideal_peak_voltage),
+                if [
+                    pw.ideal_peak_current,
+                    pw.ideal_rms_current,
+                    pw.ideal_peak_speed,
+                    pw.ideal_peak_voltage
+                ]
+                .iter()
+                .all(|l| l.ok())
+                {
+                    ": within its limits"
+                } else {
+                    ": the drive cannot deliver the ideal stride within its limits"
+                }
+            )?;
+        } else {
+            writeln!(f, "power vs the ideal stride: not enough strides scored")?;
+        }
+        writeln!(
+            f,
             "motor: {:.1} J per stride drawn, peak mechanical power {:.1} W, peak electrical power {:.1} W",
             self.motor_energy_j_per_stride,
             self.motor_peak_mech_power_w,
@@ -524,9 +1054,10 @@ impl fmt::Display for WalkSummary {
         )?;
         writeln!(
             f,
-            "sensor-to-command latency (sample → command applied, driver): p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs",
+            "sensor-to-command latency (sample → command applied, driver): p50 {:.0} µs, p99 {:.0} µs, p99.9 {:.0} µs, max {:.0} µs",
             us(self.latency.p50_ns),
             us(self.latency.p99_ns),
+            us(self.latency.p999_ns),
             us(self.latency.max_ns)
         )?;
         writeln!(
