@@ -1,0 +1,1254 @@
+//! Co-design of the ankle's passive and active parts: the polynomial parallel (cam) spring, the
+//! series MACCEPA's spring rate and pretension, the knee-to-ankle energy transfer (ET) on or off,
+//! and the drive ([`MotorChoice`]), chosen together to lower the motor's peak electrical power
+//! and electrical energy per stride over one or several strides.
+//!
+//! # The device (SI: rad, rad/s, N·m, N/m, m, A, V, W, J)
+//! On each stride `j` with samples `i` (ankle angle `θ`, velocity `θ̇`, desired torque `T_d`, and
+//! where the data have a knee the ET cable's ankle torque `T_ET` from knee-core's model), the
+//! actuator supplies what neither the parallel spring nor the cable does:
+//!
+//! ```text
+//! T_act = T_d − T_ET − T_p(θ) = T_d − T_ET + Θ_nᵀ k          (T_p of crate::spring, Eqs 2, 4)
+//! ```
+//!
+//! * **Direct drive** (no MACCEPA): the gearbox output turns with the ankle, output speed `θ̇`,
+//!   torque `T_act`, acceleration `θ̈`.
+//! * **MACCEPA** (spring rate `k_M`, pretension `P`; the lever and linkage lengths fixed): the
+//!   lever tracks `T_act` through the series spring by [`Tracking`] (`α = T⁻¹(T_act, P)`,
+//!   `φ = θ + α`); output speed `φ̇`, torque `T` (saturated at `±T_max(P)` where out of reach),
+//!   acceleration `φ̈` from the periodic spline through `φ̇`.
+//!
+//! The output trajectory goes through the drive's model ([`Drive::trajectory`]: gearbox with its
+//! efficiency, rotor inertia, `I = τ_m/k_t`, `V = R I + k_t ω_m`, `P_e = V I`).
+//!
+//! # Objectives and constraints
+//! * **Peak power**: `max_j max_i |P_e,ij|`, W (the motor's rating over every stride).
+//! * **Energy**: the mean over strides of `Σ_i max(P_e,ij, 0) w_ij`, J per stride (drawn from the
+//!   supply, no regeneration credited), `w` the periodic trapezoid weights.
+//! * **Feasible** when, on every stride: peak `|I|` ≤ the driver's peak current, RMS `I` ≤ the
+//!   motor's nominal current, peak `|ω_m|` ≤ its maximum speed, peak `|V|` ≤ the supply (the
+//!   [`MotorTrajectory`] limits); with a MACCEPA every sample within `±T_max(P)` (its reach); with
+//!   a spring, a cam exists that realises it over the strides' ankle range with max pressure angle
+//!   and min curvature radius within [`CamLimits`] ([`smallest_cam_constant`], by Eq 26 or the
+//!   exact curvature). Nothing is loosened: an infeasible design is reported with its demands
+//!   and a *violation* `Σ max(0, demand/limit − 1)` (+ the unreachable fraction, + 1 for no cam).
+//!
+//! # What is convex and what is not
+//! * The parallel spring for the **direct drive** is convex: `P_act,ij = (T_d − T_ET + Θᵀk) θ̇`
+//!   is affine in `k`, so the mean positive output energy and the peak positive output power are
+//!   convex piecewise-linear in `k` (Realmuto's Eq 8 with its epigraph LP), and so is their
+//!   weighted sum over several strides. That is the inner problem solved here (Clarabel), for a
+//!   set of mixes `λ`: `min λ Ē⁺/Ē⁺₀ + (1−λ) P⁺/P⁺₀` (normalised by the spring-less values).
+//! * It is **not** the motor's electrical objective: copper losses `R I²` are convex in `T` only
+//!   without the rotor-inertia term (with it, `(τ_L(T) + J N θ̈)²` has a concave kink where `T`
+//!   changes sign and the inertia torque opposes it), and `max(P_e, 0)` of a non-convex function
+//!   is not convex. So the LP's spring is optimal for the output power, and the motor's figures are
+//!   evaluated exactly afterwards.
+//! * With the **MACCEPA** in series the motor's output power is `T_act θ̇ + dU(α(T_act))/dt`
+//!   (`T = dU/dα`): the first term is affine in `k`, the second is the rate of the series spring's
+//!   energy, a non-linear function of `T_act` through the inverse `T⁻¹`; it is not convex in `k`
+//!   for fixed `(k_M, P)`, and not convex in `(k_M, P)` (Fig. 3's map has several local minima).
+//!   Its stride integral vanishes (`∮dU = 0`), so the *net* energy is the same for every MACCEPA
+//!   setting; the positive energy and the peak are not.
+//!
+//! Hence the split: the springs are the LP optima for each mix `λ`, degree and ET choice (plus
+//! "no spring"); the outer search picks among them together with the rest.
+//!
+//! # The outer search
+//! Discrete: drive × ET (off, and on where every stride has the cable torque) × spring candidate
+//! (none, or the LP optimum of each degree and mix) × device (direct, MACCEPA). Continuous, for
+//! the MACCEPA: `(k_M, P)` on the box `spring_range × pretension_range` by **grid + pattern
+//! refinement**: a `coarse × coarse` grid, then for each drive and each of three scalarisations
+//! (peak power, energy, and their sum normalised by the direct drive's) a compass search from the
+//! best coarse point (feasible points first, then the least violation): the 8 neighbours at step
+//! `h` (clamped to the box), move while one improves, otherwise halve `h`; `h` starts at half the
+//! coarse spacing and stops after `refine_levels` halvings. The search claims the optimum **to
+//! the final step** `spacing / 2^refine_levels` per axis *within the coarse cell of the best grid
+//! point*; it would miss a better basin that no coarse point falls in. That claim is what the
+//! tests check against an exhaustive grid finer than the final coarse spacing on a small case.
+//! Every evaluated point (all drives) enters the Pareto front (feasible, non-dominated in peak
+//! power and energy).
+
+use crate::cam::{Cam, CamError, CamLimits, CurvatureForm, smallest_cam_constant};
+use crate::gait::GaitCycle;
+use crate::interp::{InterpError, PeriodicSpline};
+use crate::maccepa::{
+    DEFAULT_LEVER_M, DEFAULT_LINKAGE_M, Maccepa, MaccepaParams, Tracking, TrackingInput,
+};
+use crate::motor::{Drive, MotorChoice, MotorError, MotorTrajectory};
+use crate::spring::{MAX_DEGREE, ParallelSpring};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use std::collections::HashMap;
+
+/// Samples per stride the strides are resampled to by default (the MACCEPA's peak power agrees
+/// with 2000 samples to ≈ 1 % at 1000; [`crate::maccepa::DEFAULT_STRIDE_SAMPLES`]).
+pub const DEFAULT_SAMPLES: usize = 1000;
+/// The LP mixes `λ` (weight of the energy term; `1 − λ` on the peak) by default.
+pub const DEFAULT_MIXES: [f64; 5] = [0.05, 0.25, 0.5, 0.75, 0.95];
+/// Coarse grid points per axis by default.
+pub const DEFAULT_COARSE: usize = 9;
+/// Halvings of the pattern step by default.
+pub const DEFAULT_REFINE_LEVELS: usize = 4;
+/// Table 3 of Realmuto et al.: follower spring rate k_c, N/m.
+pub const DEFAULT_FOLLOWER_RATE_N_PER_M: f64 = 817e3;
+/// Table 3: prime-circle radius R_p, m.
+pub const DEFAULT_PRIME_RADIUS_M: f64 = 0.025;
+/// Table 3: roller radius R_f, m.
+pub const DEFAULT_ROLLER_RADIUS_M: f64 = 0.0095;
+/// Table 3: eccentricity d, m.
+pub const DEFAULT_ECCENTRICITY_M: f64 = 0.00875;
+/// Points of the cam checks over the ankle range.
+pub const DEFAULT_CAM_CHECK_POINTS: usize = 401;
+/// Margin on the cam limits when its constant is sized (1 %).
+pub const DEFAULT_CAM_MARGIN: f64 = 0.01;
+
+/// Why a co-design could not be run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CodesignError {
+    /// An option is out of range.
+    #[error("codesign {field} = {value} is out of range: {limit}")]
+    OutOfRange { field: &'static str, value: f64, limit: &'static str },
+    /// No strides given.
+    #[error("codesign needs at least one stride")]
+    NoStrides,
+    /// A stride's arrays are inconsistent.
+    #[error("codesign stride {name:?}: {field} has {got} samples, expected {expected}")]
+    Length { name: String, field: &'static str, got: usize, expected: usize },
+    /// A stride value is NaN or infinite.
+    #[error("codesign stride {name:?}: {field}[{index}] = {value} is not finite")]
+    NotFinite { name: String, field: &'static str, index: usize, value: f64 },
+    /// The gait is not scaled to a body mass.
+    #[error("codesign stride {name:?}: the gait must be scaled to a body mass (torques in N·m)")]
+    NotScaled { name: String },
+    /// The gait could not be resampled.
+    #[error("codesign stride: {0}")]
+    Gait(String),
+    /// A spline could not be built.
+    #[error("codesign: {0}")]
+    Interp(#[from] InterpError),
+    /// The motor model refused a trajectory.
+    #[error("codesign: {0}")]
+    Motor(#[from] MotorError),
+    /// The MACCEPA refused a parameter.
+    #[error("codesign MACCEPA: {0}")]
+    Maccepa(String),
+    /// The spring LP failed (numerical trouble: the LP is always feasible and bounded).
+    #[error("codesign spring LP (degree {degree}, mix {mix}): {status}")]
+    Solver { degree: usize, mix: f64, status: String },
+    /// The cam parameters are invalid.
+    #[error("codesign cam: {0}")]
+    Cam(#[from] CamError),
+}
+
+/// One stride for the co-design. SI units; all vectors of one length `n`, uniformly spaced
+/// (`time_s[i] = i · stride_s / n`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CodesignStride {
+    /// A label (e.g. the speed), shown in the per-stride table.
+    pub name: String,
+    /// Stride duration, s.
+    pub stride_s: f64,
+    /// Sample times, s.
+    pub time_s: Vec<f64>,
+    /// Ankle angle θ, rad.
+    pub theta_rad: Vec<f64>,
+    /// θ̇, rad/s.
+    pub theta_velocity_rad_s: Vec<f64>,
+    /// θ̈, rad/s² (derivative of the periodic spline through θ̇).
+    pub theta_accel_rad_s2: Vec<f64>,
+    /// Desired ankle torque T_d, N·m.
+    pub torque_nm: Vec<f64>,
+    /// The ET cable's ankle torque T_ET, N·m (knee-core's `ankle_et_torque_nm` on the same
+    /// samples), or `None` where the data have no knee.
+    pub et_torque_nm: Option<Vec<f64>>,
+    /// Periodic trapezoid weights, s (= stride_s / n).
+    pub weights_s: Vec<f64>,
+}
+
+impl CodesignStride {
+    /// The ankle of a scaled gait resampled to `samples` uniform points (in [50, 100 000]), with
+    /// the ET cable's ankle torque on the same samples if given (knee-core's `energy_transfer`
+    /// with `samples_per_stride = samples`).
+    pub fn from_gait(
+        gait: &GaitCycle,
+        samples: usize,
+        et_torque_nm: Option<Vec<f64>>,
+    ) -> Result<Self, CodesignError> {
+        if gait.mass_kg().is_none() {
+            return Err(CodesignError::NotScaled { name: gait.name().to_string() });
+        }
+        if !(50..=100_000).contains(&samples) {
+            return Err(CodesignError::OutOfRange {
+                field: "samples",
+                value: samples as f64,
+                limit: "must be in [50, 100000]",
+            });
+        }
+        let g = gait.resampled(samples).map_err(|e| CodesignError::Gait(e.to_string()))?;
+        let time = g.time_s();
+        let v = g.ankle_velocity_rad_s().to_vec();
+        let accel = periodic_slope(&time, &v, g.stride_s())?;
+        let s = Self {
+            name: gait.name().to_string(),
+            stride_s: g.stride_s(),
+            time_s: time,
+            theta_rad: g.ankle_angle_rad().to_vec(),
+            theta_velocity_rad_s: v,
+            theta_accel_rad_s2: accel,
+            torque_nm: g.ankle_torque_nm().to_vec(),
+            et_torque_nm,
+            weights_s: g.sample_weights_s(),
+        };
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// The same stride under another name.
+    pub fn named(mut self, name: &str) -> Self {
+        self.name = name.to_string();
+        self
+    }
+
+    /// Samples per stride.
+    pub fn len(&self) -> usize {
+        self.theta_rad.len()
+    }
+    /// Whether the stride has no samples.
+    pub fn is_empty(&self) -> bool {
+        self.theta_rad.is_empty()
+    }
+
+    fn validate(&self) -> Result<(), CodesignError> {
+        let n = self.theta_rad.len();
+        if n < 50 {
+            return Err(CodesignError::Length {
+                name: self.name.clone(),
+                field: "theta_rad",
+                got: n,
+                expected: 50,
+            });
+        }
+        let mut cols: Vec<(&'static str, &[f64])> = vec![
+            ("time_s", &self.time_s),
+            ("theta_rad", &self.theta_rad),
+            ("theta_velocity_rad_s", &self.theta_velocity_rad_s),
+            ("theta_accel_rad_s2", &self.theta_accel_rad_s2),
+            ("torque_nm", &self.torque_nm),
+            ("weights_s", &self.weights_s),
+        ];
+        if let Some(et) = &self.et_torque_nm {
+            cols.push(("et_torque_nm", et));
+        }
+        for (field, v) in cols {
+            if v.len() != n {
+                return Err(CodesignError::Length {
+                    name: self.name.clone(),
+                    field,
+                    got: v.len(),
+                    expected: n,
+                });
+            }
+            if let Some((index, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+                return Err(CodesignError::NotFinite {
+                    name: self.name.clone(),
+                    field,
+                    index,
+                    value,
+                });
+            }
+        }
+        if !(self.stride_s > 0.0 && self.stride_s.is_finite()) {
+            return Err(CodesignError::OutOfRange {
+                field: "stride_s",
+                value: self.stride_s,
+                limit: "must be finite and > 0",
+            });
+        }
+        Ok(())
+    }
+
+    /// `T_d − T_ET` (ET on) or `T_d`.
+    fn base_torque(&self, et: bool) -> Vec<f64> {
+        match (&self.et_torque_nm, et) {
+            (Some(e), true) => self.torque_nm.iter().zip(e).map(|(t, c)| t - c).collect(),
+            _ => self.torque_nm.clone(),
+        }
+    }
+}
+
+fn periodic_slope(t: &[f64], y: &[f64], period: f64) -> Result<Vec<f64>, InterpError> {
+    let sp = PeriodicSpline::new(t, y, period)?;
+    Ok(t.iter().map(|&x| sp.eval_with_slope(x).1).collect())
+}
+
+/// Which ET settings to search.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EtSearch {
+    /// ET off only.
+    Off,
+    /// ET on only (every stride must have the cable torque).
+    On,
+    /// Both, where every stride has the cable torque (otherwise off only).
+    Both,
+}
+
+/// The scalar objective the chosen design minimises (the Pareto front is reported whatever it is).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// Peak electrical power, W.
+    PeakPower,
+    /// Electrical energy per stride, J.
+    Energy,
+    /// `peak/peak_dd + energy/energy_dd`, each normalised by the direct drive's (no spring, no
+    /// MACCEPA, no ET, same drive).
+    Balanced,
+}
+
+impl Objective {
+    /// The names `"peak_power"`, `"energy"`, `"balanced"`.
+    pub const NAMES: [&'static str; 3] = ["peak_power", "energy", "balanced"];
+    /// The objective of a name in [`Self::NAMES`].
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "peak_power" => Some(Self::PeakPower),
+            "energy" => Some(Self::Energy),
+            "balanced" => Some(Self::Balanced),
+            _ => None,
+        }
+    }
+    /// The name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::PeakPower => "peak_power",
+            Self::Energy => "energy",
+            Self::Balanced => "balanced",
+        }
+    }
+}
+
+/// The cam whose manufacturability is checked (Realmuto Table 3 defaults).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CamDesign {
+    /// Follower spring rate k_c, N/m.
+    pub follower_rate_n_per_m: f64,
+    /// Prime-circle radius R_p, m.
+    pub prime_radius_m: f64,
+    /// Roller radius R_f, m.
+    pub roller_radius_m: f64,
+    /// Eccentricity d, m.
+    pub eccentricity_m: f64,
+    /// Pressure-angle and curvature limits (Eq 27).
+    pub limits: CamLimits,
+    /// Which curvature radius the limit applies to.
+    pub form: CurvatureForm,
+    /// Check points over the ankle range.
+    pub check_points: usize,
+    /// Relative margin on both limits when the cam constant is chosen, in [0, 1) (so the cam
+    /// still passes a denser check than the one it was sized on).
+    pub margin: f64,
+}
+
+impl Default for CamDesign {
+    fn default() -> Self {
+        Self {
+            follower_rate_n_per_m: DEFAULT_FOLLOWER_RATE_N_PER_M,
+            prime_radius_m: DEFAULT_PRIME_RADIUS_M,
+            roller_radius_m: DEFAULT_ROLLER_RADIUS_M,
+            eccentricity_m: DEFAULT_ECCENTRICITY_M,
+            limits: CamLimits::default(),
+            form: CurvatureForm::Eq26,
+            check_points: DEFAULT_CAM_CHECK_POINTS,
+            margin: DEFAULT_CAM_MARGIN,
+        }
+    }
+}
+
+/// Options of [`codesign`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct CodesignOptions {
+    /// Polynomial degrees of the spring candidates (each ≤ [`MAX_DEGREE`]); empty = no PEA.
+    pub degrees: Vec<usize>,
+    /// LP mixes λ in [0, 1] (weight on the energy term).
+    pub mixes: Vec<f64>,
+    /// Drives to consider.
+    pub drives: Vec<MotorChoice>,
+    /// ET settings to search.
+    pub et: EtSearch,
+    /// Whether to search the MACCEPA at all (false: direct drive only).
+    pub maccepa: bool,
+    /// MACCEPA lever B and linkage A, m (fixed).
+    pub lever_m: f64,
+    pub linkage_m: f64,
+    /// MACCEPA spring-rate box, N/m.
+    pub spring_range_n_per_m: (f64, f64),
+    /// Pretension box, m.
+    pub pretension_range_m: (f64, f64),
+    /// Coarse grid points per axis (≥ 2).
+    pub coarse: usize,
+    /// Pattern-step halvings (0 = grid only).
+    pub refine_levels: usize,
+    /// The chosen design's objective.
+    pub objective: Objective,
+    /// The cam checked for each spring.
+    pub cam: CamDesign,
+}
+
+impl Default for CodesignOptions {
+    fn default() -> Self {
+        Self {
+            degrees: vec![3],
+            mixes: DEFAULT_MIXES.to_vec(),
+            drives: MotorChoice::ALL.to_vec(),
+            et: EtSearch::Both,
+            maccepa: true,
+            lever_m: DEFAULT_LEVER_M,
+            linkage_m: DEFAULT_LINKAGE_M,
+            spring_range_n_per_m: (50e3, 250e3),
+            pretension_range_m: (0.0, 0.020),
+            coarse: DEFAULT_COARSE,
+            refine_levels: DEFAULT_REFINE_LEVELS,
+            objective: Objective::Balanced,
+            cam: CamDesign::default(),
+        }
+    }
+}
+
+/// One parallel-spring candidate: the LP optimum of one degree, mix and ET setting.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpringCandidate {
+    /// Degree n.
+    pub degree: usize,
+    /// Mix λ.
+    pub mix: f64,
+    /// Whether the LP was solved for the ET-relieved torque.
+    pub et: bool,
+    /// `[k_0 … k_n]`, N·m/radⁱ (crate::spring's sign: `T_p = −Σ k_i θ^i`).
+    pub coefficients: Vec<f64>,
+    /// The LP's objective (normalised, dimensionless).
+    pub lp_objective: f64,
+    /// The smallest cam constant c (m²) meeting the cam limits over the strides' ankle range, or
+    /// why none does.
+    pub cam_c_m2: Result<f64, String>,
+    /// Clarabel's solve time, s.
+    pub solve_time_s: f64,
+}
+
+/// A MACCEPA setting.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MaccepaSetting {
+    /// Spring rate k_M, N/m.
+    pub spring_n_per_m: f64,
+    /// Pretension P, m.
+    pub pretension_m: f64,
+}
+
+/// One stride's figures of a design. SI units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StrideFigures {
+    /// The stride's name.
+    pub name: String,
+    /// Peak |P_e|, W.
+    pub peak_electrical_power_w: f64,
+    /// Σ max(P_e, 0) w, J.
+    pub electrical_energy_j: f64,
+    /// Σ P_e w, J (with regeneration).
+    pub net_electrical_energy_j: f64,
+    /// Peak |I| and its limit, A.
+    pub peak_current_a: f64,
+    pub peak_current_limit_a: f64,
+    /// RMS I and the nominal current, A.
+    pub rms_current_a: f64,
+    pub rms_current_limit_a: f64,
+    /// Peak |ω_m| and the maximum speed, rad/s.
+    pub peak_speed_rad_s: f64,
+    pub peak_speed_limit_rad_s: f64,
+    /// Peak |V| and the supply, V.
+    pub peak_voltage_v: f64,
+    pub peak_voltage_limit_v: f64,
+    /// Samples beyond the MACCEPA's reach (0 for the direct drive).
+    pub unreachable_samples: usize,
+    /// Peak |T ω| at the gearbox output, W.
+    pub output_peak_power_w: f64,
+    /// Σ max(T ω, 0) w at the output, J.
+    pub output_positive_energy_j: f64,
+}
+
+impl StrideFigures {
+    fn from_trajectory(name: &str, t: &MotorTrajectory, out: (f64, f64), unreach: usize) -> Self {
+        Self {
+            name: name.to_string(),
+            peak_electrical_power_w: t.peak_electrical_power_w,
+            electrical_energy_j: t.electrical_energy_j,
+            net_electrical_energy_j: t.net_electrical_energy_j,
+            peak_current_a: t.peak_current.demand,
+            peak_current_limit_a: t.peak_current.limit,
+            rms_current_a: t.rms_current.demand,
+            rms_current_limit_a: t.rms_current.limit,
+            peak_speed_rad_s: t.peak_speed.demand,
+            peak_speed_limit_rad_s: t.peak_speed.limit,
+            peak_voltage_v: t.peak_voltage.demand,
+            peak_voltage_limit_v: t.peak_voltage.limit,
+            unreachable_samples: unreach,
+            output_peak_power_w: out.0,
+            output_positive_energy_j: out.1,
+        }
+    }
+
+    /// The limits this stride breaks, by name (`"peak_current"`, `"rms_current"`, `"speed"`,
+    /// `"voltage"`, `"reach"`).
+    pub fn failures(&self) -> Vec<&'static str> {
+        let mut f = Vec::new();
+        if self.peak_current_a > self.peak_current_limit_a {
+            f.push("peak_current");
+        }
+        if self.rms_current_a > self.rms_current_limit_a {
+            f.push("rms_current");
+        }
+        if self.peak_speed_rad_s > self.peak_speed_limit_rad_s {
+            f.push("speed");
+        }
+        if self.peak_voltage_v > self.peak_voltage_limit_v {
+            f.push("voltage");
+        }
+        if self.unreachable_samples > 0 {
+            f.push("reach");
+        }
+        f
+    }
+
+    fn violation(&self, n: usize) -> f64 {
+        let over = |d: f64, l: f64| (d / l - 1.0).max(0.0);
+        over(self.peak_current_a, self.peak_current_limit_a)
+            + over(self.rms_current_a, self.rms_current_limit_a)
+            + over(self.peak_speed_rad_s, self.peak_speed_limit_rad_s)
+            + over(self.peak_voltage_v, self.peak_voltage_limit_v)
+            + self.unreachable_samples as f64 / n.max(1) as f64
+    }
+}
+
+/// The device classes compared in the result ([`CodesignResult::baselines`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DeviceClass {
+    /// Neither spring nor MACCEPA.
+    Direct,
+    /// Parallel spring, direct drive.
+    PeaOnly,
+    /// MACCEPA, no parallel spring.
+    MaccepaOnly,
+    /// Parallel spring and MACCEPA.
+    PeaMaccepa,
+}
+
+impl DeviceClass {
+    /// Every class.
+    pub const ALL: [DeviceClass; 4] =
+        [DeviceClass::Direct, DeviceClass::PeaOnly, DeviceClass::MaccepaOnly, DeviceClass::PeaMaccepa];
+    /// The name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Direct => "direct",
+            Self::PeaOnly => "pea_only",
+            Self::MaccepaOnly => "maccepa_only",
+            Self::PeaMaccepa => "pea_maccepa",
+        }
+    }
+}
+
+/// One evaluated design.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignEval {
+    /// Index into [`CodesignResult::springs`], or `None` (no parallel spring).
+    pub spring: Option<usize>,
+    /// ET on.
+    pub et: bool,
+    /// The MACCEPA setting, or `None` (direct drive).
+    pub maccepa: Option<MaccepaSetting>,
+    /// The drive.
+    pub drive: MotorChoice,
+    /// `max_j` peak |P_e|, W.
+    pub peak_power_w: f64,
+    /// Mean over strides of the electrical energy, J per stride.
+    pub energy_j: f64,
+    /// Every constraint holds.
+    pub feasible: bool,
+    /// `Σ max(0, demand/limit − 1)` over strides and limits, + unreachable fractions, + 1 if no
+    /// cam exists (0 iff feasible).
+    pub violation: f64,
+    /// Whether a cam realises the spring (true without a spring).
+    pub cam_ok: bool,
+    /// Per-stride figures.
+    pub strides: Vec<StrideFigures>,
+}
+
+impl DesignEval {
+    /// The device class.
+    pub fn class(&self) -> DeviceClass {
+        match (self.spring.is_some(), self.maccepa.is_some()) {
+            (false, false) => DeviceClass::Direct,
+            (true, false) => DeviceClass::PeaOnly,
+            (false, true) => DeviceClass::MaccepaOnly,
+            (true, true) => DeviceClass::PeaMaccepa,
+        }
+    }
+    /// The limits it breaks over all strides (deduplicated), plus `"cam"`.
+    pub fn failures(&self) -> Vec<&'static str> {
+        let mut f: Vec<&'static str> = Vec::new();
+        for s in &self.strides {
+            for x in s.failures() {
+                if !f.contains(&x) {
+                    f.push(x);
+                }
+            }
+        }
+        if !self.cam_ok {
+            f.push("cam");
+        }
+        f
+    }
+}
+
+/// The best design of one class and ET setting (feasible if any, else least violation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Baseline {
+    pub class: DeviceClass,
+    pub et: bool,
+    /// Index into [`CodesignResult::designs`].
+    pub design: usize,
+}
+
+/// What [`codesign`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CodesignResult {
+    /// The stride names, in order.
+    pub stride_names: Vec<String>,
+    /// The spring candidates.
+    pub springs: Vec<SpringCandidate>,
+    /// Every evaluated design (each (spring, ET, MACCEPA point) × drive).
+    pub designs: Vec<DesignEval>,
+    /// Indices of the Pareto front (feasible, non-dominated in (peak power, energy)), by rising
+    /// peak power.
+    pub pareto: Vec<usize>,
+    /// The chosen design: the feasible one minimising the objective, if any is feasible.
+    pub chosen: Option<usize>,
+    /// The design with the least violation (what to report when nothing is feasible).
+    pub least_violation: usize,
+    /// The objective used for `chosen` and the baselines.
+    pub objective: Objective,
+    /// For each class and ET setting searched: the best design.
+    pub baselines: Vec<Baseline>,
+    /// MACCEPA tracking evaluations (each over every stride).
+    pub evaluations: usize,
+}
+
+impl CodesignResult {
+    /// The chosen design, if any is feasible.
+    pub fn chosen_design(&self) -> Option<&DesignEval> {
+        self.chosen.map(|i| &self.designs[i])
+    }
+    /// The objective value of design `i` (NaN when the normaliser is missing).
+    pub fn objective_of(&self, i: usize) -> f64 {
+        objective_value(self.objective, &self.designs, i, &self.direct_refs())
+    }
+    fn direct_refs(&self) -> HashMap<MotorChoice, (f64, f64)> {
+        direct_refs(&self.designs)
+    }
+    /// The cam of the chosen spring (its smallest admissible constant), if it has one.
+    pub fn cam_of(&self, design: usize, cam: &CamDesign) -> Option<Result<Cam, CamError>> {
+        let s = &self.springs[self.designs[design].spring?];
+        let c = s.cam_c_m2.as_ref().ok()?;
+        Some(Cam::new(
+            &s.coefficients,
+            cam.follower_rate_n_per_m,
+            *c,
+            cam.prime_radius_m,
+            cam.roller_radius_m,
+            cam.eccentricity_m,
+        ))
+    }
+}
+
+fn direct_refs(designs: &[DesignEval]) -> HashMap<MotorChoice, (f64, f64)> {
+    // The spring-less direct drive without ET; with ET where only ET was searched.
+    let mut m = HashMap::new();
+    for et in [false, true] {
+        for d in designs {
+            if d.class() == DeviceClass::Direct && d.et == et {
+                m.entry(d.drive).or_insert((d.peak_power_w, d.energy_j));
+            }
+        }
+    }
+    m
+}
+
+fn objective_value(
+    o: Objective,
+    designs: &[DesignEval],
+    i: usize,
+    refs: &HashMap<MotorChoice, (f64, f64)>,
+) -> f64 {
+    let d = &designs[i];
+    match o {
+        Objective::PeakPower => d.peak_power_w,
+        Objective::Energy => d.energy_j,
+        Objective::Balanced => match refs.get(&d.drive) {
+            Some(&(p, e)) if p > 0.0 && e > 0.0 => d.peak_power_w / p + d.energy_j / e,
+            _ => f64::NAN,
+        },
+    }
+}
+
+/// Lexicographic merit: feasible before infeasible, then the objective (feasible) or the
+/// violation (infeasible).
+fn better(a: (bool, f64, f64), b: (bool, f64, f64)) -> bool {
+    match (a.0, b.0) {
+        (true, false) => true,
+        (false, true) => false,
+        (true, true) => a.1 < b.1,
+        (false, false) => a.2 < b.2,
+    }
+}
+
+/// The multi-stride spring LP (module docs, "What is convex"): `min λ Ē⁺/Ē⁺₀ + (1−λ) P⁺/P⁺₀` over
+/// `k` with the actuator torque `base + Θᵀk`, epigraph variables `e_ij ≥ max(P_ij, 0)` and
+/// `t ≥ max(P_ij, 0)`, in Clarabel's form `A x + s = b, s ≥ 0`. Returns `(k, objective, time)`.
+fn spring_lp(
+    strides: &[CodesignStride],
+    bases: &[Vec<f64>],
+    degree: usize,
+    mix: f64,
+) -> Result<(Vec<f64>, f64, f64), CodesignError> {
+    let nk = degree + 1;
+    let ns = strides.len() as f64;
+    // Spring-less normalisers.
+    let (mut e0, mut p0) = (0.0, 0.0f64);
+    for (s, b) in strides.iter().zip(bases) {
+        for i in 0..s.len() {
+            let p = b[i] * s.theta_velocity_rad_s[i];
+            e0 += p.max(0.0) * s.weights_s[i] / ns;
+            p0 = p0.max(p);
+        }
+    }
+    let e0 = if e0 > 0.0 { e0 } else { 1.0 };
+    let p0 = if p0 > 0.0 { p0 } else { 1.0 };
+    let theta_s = strides
+        .iter()
+        .flat_map(|s| s.theta_rad.iter())
+        .fold(0.0f64, |a, &t| a.max(t.abs()));
+    let theta_s = if theta_s > 0.0 { theta_s } else { 1.0 };
+    let total: usize = strides.iter().map(|s| s.len()).sum();
+    let (we, wp) = (mix / e0, (1.0 - mix) / p0);
+    let ne = if we > 0.0 { total } else { 0 };
+    let tp = nk + ne;
+    let nvar = tp + 1;
+    let mut q = vec![0.0; nvar];
+    let (mut rows, mut cols, mut vals, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut m = 0usize;
+    let mut col_e = nk;
+    for (s, base) in strides.iter().zip(bases) {
+        for i in 0..s.len() {
+            let w = s.theta_velocity_rad_s[i];
+            let u = s.theta_rad[i] / theta_s;
+            let push_poly = |rows: &mut Vec<usize>,
+                                 cols: &mut Vec<usize>,
+                                 vals: &mut Vec<f64>,
+                                 row: usize| {
+                let mut pw = 1.0;
+                for j in 0..nk {
+                    let v = w * pw;
+                    if v != 0.0 {
+                        rows.push(row);
+                        cols.push(j);
+                        vals.push(v);
+                    }
+                    pw *= u;
+                }
+            };
+            if ne > 0 {
+                push_poly(&mut rows, &mut cols, &mut vals, m);
+                rows.push(m);
+                cols.push(col_e);
+                vals.push(-1.0);
+                b.push(-base[i] * w);
+                m += 1;
+                rows.push(m);
+                cols.push(col_e);
+                vals.push(-1.0);
+                b.push(0.0);
+                m += 1;
+                q[col_e] = we * s.weights_s[i] / ns;
+                col_e += 1;
+            }
+            push_poly(&mut rows, &mut cols, &mut vals, m);
+            rows.push(m);
+            cols.push(tp);
+            vals.push(-1.0);
+            b.push(-base[i] * w);
+            m += 1;
+        }
+    }
+    rows.push(m);
+    cols.push(tp);
+    vals.push(-1.0);
+    b.push(0.0);
+    m += 1;
+    q[tp] = wp.max(0.0);
+    let a = CscMatrix::new_from_triplets(m, nvar, rows, cols, vals);
+    let pm = CscMatrix::<f64>::zeros((nvar, nvar));
+    let cones = [SupportedConeT::NonnegativeConeT(m)];
+    let fail = |status: String| CodesignError::Solver { degree, mix, status };
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .build()
+        .map_err(|e| fail(e.to_string()))?;
+    let mut solver =
+        DefaultSolver::new(&pm, &q, &a, &b, &cones, settings).map_err(|e| fail(e.to_string()))?;
+    solver.solve();
+    let sol = &solver.solution;
+    if !matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+        return Err(fail(format!("{:?}", sol.status)));
+    }
+    let mut k = Vec::with_capacity(nk);
+    let mut scale = 1.0;
+    for x in &sol.x[..nk] {
+        k.push(x / scale);
+        scale *= theta_s;
+    }
+    if k.iter().any(|v| !v.is_finite()) {
+        return Err(fail("non-finite solution".into()));
+    }
+    Ok((k, sol.obj_val, sol.solve_time))
+}
+
+/// The output trajectory's peak |Tω| and positive energy.
+fn output_power(speed: &[f64], torque: &[f64], w: &[f64]) -> (f64, f64) {
+    let (mut pk, mut e) = (0.0f64, 0.0);
+    for i in 0..speed.len() {
+        let p = speed[i] * torque[i];
+        pk = pk.max(p.abs());
+        e += p.max(0.0) * w[i];
+    }
+    (pk, e)
+}
+
+struct Evaluator<'a> {
+    strides: &'a [CodesignStride],
+    drives: Vec<(MotorChoice, Drive)>,
+    lever_m: f64,
+    linkage_m: f64,
+    tracking: Tracking,
+    evaluations: usize,
+}
+
+impl Evaluator<'_> {
+    /// Every drive's figures for one (actuator torques, MACCEPA setting): one entry per drive,
+    /// `Vec<StrideFigures>` per stride.
+    fn eval(
+        &mut self,
+        act: &[Vec<f64>],
+        setting: Option<MaccepaSetting>,
+    ) -> Result<Vec<Vec<StrideFigures>>, CodesignError> {
+        let mut out: Vec<Vec<StrideFigures>> = vec![Vec::new(); self.drives.len()];
+        let mac = match setting {
+            Some(s) => {
+                let m = Maccepa::new(MaccepaParams {
+                    lever_m: self.lever_m,
+                    linkage_m: self.linkage_m,
+                    spring_n_per_m: s.spring_n_per_m,
+                })
+                .map_err(|e| CodesignError::Maccepa(e.to_string()))?;
+                Some(m.at(s.pretension_m).map_err(|e| CodesignError::Maccepa(e.to_string()))?)
+            }
+            None => None,
+        };
+        if mac.is_some() {
+            self.evaluations += 1;
+        }
+        for (s, tau) in self.strides.iter().zip(act) {
+            let (speed, torque, accel, unreach): (&[f64], &[f64], Vec<f64>, usize) = match &mac {
+                Some(at) => {
+                    let inp = TrackingInput {
+                        time_s: &s.time_s,
+                        stride_s: s.stride_s,
+                        theta_rad: &s.theta_rad,
+                        theta_velocity_rad_s: &s.theta_velocity_rad_s,
+                        torque_nm: tau,
+                        weights_s: &s.weights_s,
+                    };
+                    self.tracking.update(at, &inp)?;
+                    let acc = periodic_slope(
+                        &s.time_s,
+                        &self.tracking.phi_velocity_rad_s,
+                        s.stride_s,
+                    )?;
+                    (
+                        &self.tracking.phi_velocity_rad_s,
+                        &self.tracking.torque_nm,
+                        acc,
+                        self.tracking.unreachable_samples,
+                    )
+                }
+                None => (&s.theta_velocity_rad_s, tau, s.theta_accel_rad_s2.clone(), 0),
+            };
+            let outp = output_power(speed, torque, &s.weights_s);
+            for (k, (_, d)) in self.drives.iter().enumerate() {
+                let t = d.trajectory(speed, torque, &accel, &s.weights_s)?;
+                out[k].push(StrideFigures::from_trajectory(&s.name, &t, outp, unreach));
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Runs the co-design (module docs). `progress(done, total)` is called after each
+/// (spring candidate, ET) combination.
+pub fn codesign(
+    strides: &[CodesignStride],
+    opts: &CodesignOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<CodesignResult, CodesignError> {
+    validate(strides, opts)?;
+    let has_et = strides.iter().all(|s| s.et_torque_nm.is_some());
+    let ets: Vec<bool> = match (opts.et, has_et) {
+        (EtSearch::Off, _) | (EtSearch::Both, false) => vec![false],
+        (EtSearch::On, true) => vec![true],
+        (EtSearch::Both, true) => vec![false, true],
+        (EtSearch::On, false) => {
+            return Err(CodesignError::OutOfRange {
+                field: "et",
+                value: 1.0,
+                limit: "ET on needs the cable torque on every stride (data with a knee)",
+            });
+        }
+    };
+    // The cam's ankle range: every stride's.
+    let (mut th_lo, mut th_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in strides {
+        for &t in &s.theta_rad {
+            th_lo = th_lo.min(t);
+            th_hi = th_hi.max(t);
+        }
+    }
+    // Spring candidates.
+    let mut springs = Vec::new();
+    let mut combos: Vec<(Option<usize>, bool)> = Vec::new();
+    for &et in &ets {
+        combos.push((None, et));
+        let bases: Vec<Vec<f64>> = strides.iter().map(|s| s.base_torque(et)).collect();
+        for &deg in &opts.degrees {
+            for &mix in &opts.mixes {
+                let (k, obj, t) = spring_lp(strides, &bases, deg, mix)?;
+                let cam = Cam::new(
+                    &k,
+                    opts.cam.follower_rate_n_per_m,
+                    0.0,
+                    opts.cam.prime_radius_m,
+                    opts.cam.roller_radius_m,
+                    opts.cam.eccentricity_m,
+                )?;
+                let c = smallest_cam_constant(
+                    &cam,
+                    th_lo,
+                    th_hi,
+                    opts.cam.check_points,
+                    opts.cam.limits,
+                    opts.cam.margin,
+                    opts.cam.form,
+                )
+                .map_err(|e| e.to_string());
+                combos.push((Some(springs.len()), et));
+                springs.push(SpringCandidate {
+                    degree: deg,
+                    mix,
+                    et,
+                    coefficients: k,
+                    lp_objective: obj,
+                    cam_c_m2: c,
+                    solve_time_s: t,
+                });
+            }
+        }
+    }
+    let mut ev = Evaluator {
+        strides,
+        drives: opts.drives.iter().map(|&c| (c, c.drive())).collect(),
+        lever_m: opts.lever_m,
+        linkage_m: opts.linkage_m,
+        tracking: Tracking::default(),
+        evaluations: 0,
+    };
+    let mut designs: Vec<DesignEval> = Vec::new();
+    let n_samples = strides.iter().map(|s| s.len()).max().unwrap_or(1);
+    let push = |designs: &mut Vec<DesignEval>,
+                figs: Vec<Vec<StrideFigures>>,
+                spring: Option<usize>,
+                et: bool,
+                setting: Option<MaccepaSetting>,
+                cam_ok: bool|
+     -> Vec<usize> {
+        let mut idx = Vec::new();
+        for (k, f) in figs.into_iter().enumerate() {
+            let peak = f.iter().fold(0.0f64, |a, s| a.max(s.peak_electrical_power_w));
+            let energy =
+                f.iter().map(|s| s.electrical_energy_j).sum::<f64>() / f.len().max(1) as f64;
+            let mut v: f64 = f.iter().map(|s| s.violation(n_samples)).sum();
+            if !cam_ok {
+                v += 1.0;
+            }
+            idx.push(designs.len());
+            designs.push(DesignEval {
+                spring,
+                et,
+                maccepa: setting,
+                drive: opts.drives[k],
+                peak_power_w: peak,
+                energy_j: energy,
+                feasible: v == 0.0,
+                violation: v,
+                cam_ok,
+                strides: f,
+            });
+        }
+        idx
+    };
+    // Direct drive without spring and ET first (the Balanced normaliser).
+    let total = combos.len();
+    for (done, &(spring, et)) in combos.iter().enumerate() {
+        let act: Vec<Vec<f64>> = strides
+            .iter()
+            .map(|s| {
+                let mut b = s.base_torque(et);
+                if let Some(si) = spring {
+                    let p = ParallelSpring::new(&springs[si].coefficients)
+                        .expect("LP coefficients are finite and of degree ≤ MAX_DEGREE");
+                    for (t, &th) in b.iter_mut().zip(&s.theta_rad) {
+                        *t -= p.torque_nm(th);
+                    }
+                }
+                b
+            })
+            .collect();
+        let cam_ok = spring.is_none_or(|si| springs[si].cam_c_m2.is_ok());
+        let figs = ev.eval(&act, None)?;
+        push(&mut designs, figs, spring, et, None, cam_ok);
+        if opts.maccepa {
+            search_maccepa(&mut ev, &mut designs, &act, spring, et, cam_ok, opts, &push)?;
+        }
+        progress(done + 1, total);
+    }
+    let refs = direct_refs(&designs);
+    let obj = |i: usize| objective_value(opts.objective, &designs, i, &refs);
+    // Chosen, least violation, baselines.
+    let mut chosen: Option<usize> = None;
+    let mut least = 0usize;
+    for i in 0..designs.len() {
+        if designs[i].feasible && chosen.is_none_or(|c| obj(i) < obj(c)) {
+            chosen = Some(i);
+        }
+        if designs[i].violation < designs[least].violation {
+            least = i;
+        }
+    }
+    let mut baselines = Vec::new();
+    for class in DeviceClass::ALL {
+        for &et in &ets {
+            let mut best: Option<usize> = None;
+            for (i, d) in designs.iter().enumerate() {
+                if d.class() != class || d.et != et {
+                    continue;
+                }
+                let m = (d.feasible, obj(i), d.violation);
+                if best.is_none_or(|b| {
+                    better(m, (designs[b].feasible, obj(b), designs[b].violation))
+                }) {
+                    best = Some(i);
+                }
+            }
+            if let Some(design) = best {
+                baselines.push(Baseline { class, et, design });
+            }
+        }
+    }
+    let pareto = pareto_front(&designs);
+    Ok(CodesignResult {
+        stride_names: strides.iter().map(|s| s.name.clone()).collect(),
+        springs,
+        pareto,
+        chosen,
+        least_violation: least,
+        objective: opts.objective,
+        baselines,
+        evaluations: ev.evaluations,
+        designs,
+    })
+}
+
+/// Feasible designs not dominated in (peak power, energy), by rising peak power.
+pub fn pareto_front(designs: &[DesignEval]) -> Vec<usize> {
+    let mut f: Vec<usize> = (0..designs.len()).filter(|&i| designs[i].feasible).collect();
+    f.sort_by(|&a, &b| {
+        designs[a]
+            .peak_power_w
+            .total_cmp(&designs[b].peak_power_w)
+            .then(designs[a].energy_j.total_cmp(&designs[b].energy_j))
+    });
+    let mut out = Vec::new();
+    let mut best_e = f64::INFINITY;
+    for i in f {
+        if designs[i].energy_j < best_e {
+            best_e = designs[i].energy_j;
+            out.push(i);
+        }
+    }
+    out
+}
+
+#[allow(clippy::too_many_arguments)]
+fn search_maccepa(
+    ev: &mut Evaluator<'_>,
+    designs: &mut Vec<DesignEval>,
+    act: &[Vec<f64>],
+    spring: Option<usize>,
+    et: bool,
+    cam_ok: bool,
+    opts: &CodesignOptions,
+    push: &dyn Fn(
+        &mut Vec<DesignEval>,
+        Vec<Vec<StrideFigures>>,
+        Option<usize>,
+        bool,
+        Option<MaccepaSetting>,
+        bool,
+    ) -> Vec<usize>,
+) -> Result<(), CodesignError> {
+    let (k0, k1) = opts.spring_range_n_per_m;
+    let (p0, p1) = opts.pretension_range_m;
+    let n = opts.coarse;
+    let hk = (k1 - k0) / (n - 1) as f64;
+    let hp = (p1 - p0) / (n - 1) as f64;
+    // (k, P) → design indices (one per drive).
+    let mut cache: HashMap<(u64, u64), Vec<usize>> = HashMap::new();
+    let mut at = |designs: &mut Vec<DesignEval>,
+                  ev: &mut Evaluator<'_>,
+                  k: f64,
+                  p: f64|
+     -> Result<Vec<usize>, CodesignError> {
+        let k = k.clamp(k0, k1);
+        let p = p.clamp(p0, p1);
+        let key = (k.to_bits(), p.to_bits());
+        if let Some(v) = cache.get(&key) {
+            return Ok(v.clone());
+        }
+        let setting = MaccepaSetting { spring_n_per_m: k, pretension_m: p };
+        let figs = ev.eval(act, Some(setting))?;
+        let idx = push(designs, figs, spring, et, Some(setting), cam_ok);
+        cache.insert(key, idx.clone());
+        Ok(idx)
+    };
+    let mut grid = Vec::with_capacity(n * n);
+    for i in 0..n {
+        for j in 0..n {
+            let (k, p) = (k0 + hk * i as f64, p0 + hp * j as f64);
+            grid.push(((k, p), at(designs, ev, k, p)?));
+        }
+    }
+    if opts.refine_levels == 0 {
+        return Ok(());
+    }
+    // The direct drive of this combination's first ET setting is already in `designs`.
+    let refs = direct_refs(designs);
+    for d in 0..opts.drives.len() {
+        for o in [Objective::PeakPower, Objective::Energy, Objective::Balanced] {
+            let merit = |designs: &Vec<DesignEval>, i: usize| {
+                (designs[i].feasible, objective_value(o, designs, i, &refs), designs[i].violation)
+            };
+            let mut best = grid[0].clone();
+            for g in &grid {
+                if better(merit(designs, g.1[d]), merit(designs, best.1[d])) {
+                    best = g.clone();
+                }
+            }
+            let ((mut k, mut p), mut bi) = (best.0, best.1[d]);
+            let (mut sk, mut sp) = (hk / 2.0, hp / 2.0);
+            for _ in 0..opts.refine_levels {
+                loop {
+                    let mut moved = false;
+                    for (dk, dp) in
+                        [(-1., -1.), (-1., 0.), (-1., 1.), (0., -1.), (0., 1.), (1., -1.), (1., 0.), (1., 1.)]
+                    {
+                        let (nk, np) = ((k + dk * sk).clamp(k0, k1), (p + dp * sp).clamp(p0, p1));
+                        let ni = at(designs, ev, nk, np)?[d];
+                        if better(merit(designs, ni), merit(designs, bi)) {
+                            (k, p, bi) = (nk, np, ni);
+                            moved = true;
+                        }
+                    }
+                    if !moved {
+                        break;
+                    }
+                }
+                sk /= 2.0;
+                sp /= 2.0;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn validate(strides: &[CodesignStride], o: &CodesignOptions) -> Result<(), CodesignError> {
+    if strides.is_empty() {
+        return Err(CodesignError::NoStrides);
+    }
+    for s in strides {
+        s.validate()?;
+    }
+    let bad = |field, value: f64, limit| Err(CodesignError::OutOfRange { field, value, limit });
+    for &d in &o.degrees {
+        if d > MAX_DEGREE || d == 0 {
+            return bad("degrees", d as f64, "each must be in [1, 10]");
+        }
+    }
+    for &m in &o.mixes {
+        if !(0.0..=1.0).contains(&m) {
+            return bad("mixes", m, "each must be in [0, 1]");
+        }
+    }
+    if !o.degrees.is_empty() && o.mixes.is_empty() {
+        return bad("mixes", 0.0, "at least one mix is needed when degrees are given");
+    }
+    if o.drives.is_empty() {
+        return bad("drives", 0.0, "at least one drive is needed");
+    }
+    if !(2..=200).contains(&o.coarse) {
+        return bad("coarse", o.coarse as f64, "must be in [2, 200]");
+    }
+    if o.refine_levels > 20 {
+        return bad("refine_levels", o.refine_levels as f64, "must be in [0, 20]");
+    }
+    let (k0, k1) = o.spring_range_n_per_m;
+    let sr = crate::maccepa::SPRING_N_PER_M;
+    if !(sr.contains(k0) && sr.contains(k1) && k0 < k1) {
+        return bad("spring_range_n_per_m", k0, "both ends in [1e3, 1e7] N/m and min < max");
+    }
+    let (p0, p1) = o.pretension_range_m;
+    let pr = crate::maccepa::PRETENSION_M;
+    if !(pr.contains(p0) && pr.contains(p1) && p0 < p1) {
+        return bad("pretension_range_m", p0, "both ends in [0, 0.04] m and min < max");
+    }
+    Maccepa::new(MaccepaParams {
+        lever_m: o.lever_m,
+        linkage_m: o.linkage_m,
+        spring_n_per_m: k0,
+    })
+    .map_err(|e| CodesignError::Maccepa(e.to_string()))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests;
