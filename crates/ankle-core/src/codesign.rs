@@ -548,8 +548,12 @@ pub enum DeviceClass {
 
 impl DeviceClass {
     /// Every class.
-    pub const ALL: [DeviceClass; 4] =
-        [DeviceClass::Direct, DeviceClass::PeaOnly, DeviceClass::MaccepaOnly, DeviceClass::PeaMaccepa];
+    pub const ALL: [DeviceClass; 4] = [
+        DeviceClass::Direct,
+        DeviceClass::PeaOnly,
+        DeviceClass::MaccepaOnly,
+        DeviceClass::PeaMaccepa,
+    ];
     /// The name.
     pub fn name(self) -> &'static str {
         match self {
@@ -737,10 +741,8 @@ fn spring_lp(
     }
     let e0 = if e0 > 0.0 { e0 } else { 1.0 };
     let p0 = if p0 > 0.0 { p0 } else { 1.0 };
-    let theta_s = strides
-        .iter()
-        .flat_map(|s| s.theta_rad.iter())
-        .fold(0.0f64, |a, &t| a.max(t.abs()));
+    let theta_s =
+        strides.iter().flat_map(|s| s.theta_rad.iter()).fold(0.0f64, |a, &t| a.max(t.abs()));
     let theta_s = if theta_s > 0.0 { theta_s } else { 1.0 };
     let total: usize = strides.iter().map(|s| s.len()).sum();
     let (we, wp) = (mix / e0, (1.0 - mix) / p0);
@@ -755,21 +757,19 @@ fn spring_lp(
         for i in 0..s.len() {
             let w = s.theta_velocity_rad_s[i];
             let u = s.theta_rad[i] / theta_s;
-            let push_poly = |rows: &mut Vec<usize>,
-                                 cols: &mut Vec<usize>,
-                                 vals: &mut Vec<f64>,
-                                 row: usize| {
-                let mut pw = 1.0;
-                for j in 0..nk {
-                    let v = w * pw;
-                    if v != 0.0 {
-                        rows.push(row);
-                        cols.push(j);
-                        vals.push(v);
+            let push_poly =
+                |rows: &mut Vec<usize>, cols: &mut Vec<usize>, vals: &mut Vec<f64>, row: usize| {
+                    let mut pw = 1.0;
+                    for j in 0..nk {
+                        let v = w * pw;
+                        if v != 0.0 {
+                            rows.push(row);
+                            cols.push(j);
+                            vals.push(v);
+                        }
+                        pw *= u;
                     }
-                    pw *= u;
-                }
-            };
+                };
             if ne > 0 {
                 push_poly(&mut rows, &mut cols, &mut vals, m);
                 rows.push(m);
@@ -882,11 +882,8 @@ impl Evaluator<'_> {
                         weights_s: &s.weights_s,
                     };
                     self.tracking.update(at, &inp)?;
-                    let acc = periodic_slope(
-                        &s.time_s,
-                        &self.tracking.phi_velocity_rad_s,
-                        s.stride_s,
-                    )?;
+                    let acc =
+                        periodic_slope(&s.time_s, &self.tracking.phi_velocity_rad_s, s.stride_s)?;
                     (
                         &self.tracking.phi_velocity_rad_s,
                         &self.tracking.torque_nm,
@@ -1064,9 +1061,9 @@ pub fn codesign(
                     continue;
                 }
                 let m = (d.feasible, obj(i), d.violation);
-                if best.is_none_or(|b| {
-                    better(m, (designs[b].feasible, obj(b), designs[b].violation))
-                }) {
+                if best
+                    .is_none_or(|b| better(m, (designs[b].feasible, obj(b), designs[b].violation)))
+                {
                     best = Some(i);
                 }
             }
@@ -1179,9 +1176,16 @@ fn search_maccepa(
             for _ in 0..opts.refine_levels {
                 loop {
                     let mut moved = false;
-                    for (dk, dp) in
-                        [(-1., -1.), (-1., 0.), (-1., 1.), (0., -1.), (0., 1.), (1., -1.), (1., 0.), (1., 1.)]
-                    {
+                    for (dk, dp) in [
+                        (-1., -1.),
+                        (-1., 0.),
+                        (-1., 1.),
+                        (0., -1.),
+                        (0., 1.),
+                        (1., -1.),
+                        (1., 0.),
+                        (1., 1.),
+                    ] {
                         let (nk, np) = ((k + dk * sk).clamp(k0, k1), (p + dp * sp).clamp(p0, p1));
                         let ni = at(designs, ev, nk, np)?[d];
                         if better(merit(designs, ni), merit(designs, bi)) {
@@ -1241,12 +1245,8 @@ fn validate(strides: &[CodesignStride], o: &CodesignOptions) -> Result<(), Codes
     if !(pr.contains(p0) && pr.contains(p1) && p0 < p1) {
         return bad("pretension_range_m", p0, "both ends in [0, 0.04] m and min < max");
     }
-    Maccepa::new(MaccepaParams {
-        lever_m: o.lever_m,
-        linkage_m: o.linkage_m,
-        spring_n_per_m: k0,
-    })
-    .map_err(|e| CodesignError::Maccepa(e.to_string()))?;
+    Maccepa::new(MaccepaParams { lever_m: o.lever_m, linkage_m: o.linkage_m, spring_n_per_m: k0 })
+        .map_err(|e| CodesignError::Maccepa(e.to_string()))?;
     Ok(())
 }
 

@@ -58,9 +58,9 @@ pub mod motor;
 
 pub mod bench_analysis;
 pub mod cam;
-pub mod spring;
 /// Co-design of the parallel spring, the MACCEPA, energy transfer and the drive: grid + pattern
 /// search around the convex spring LP, Pareto front of peak power and energy.
 pub mod codesign;
+pub mod spring;
 
 pub use gait::{GaitCycle, GaitError, GaitSample, Work};
