@@ -722,6 +722,7 @@ fn better(a: (bool, f64, f64), b: (bool, f64, f64)) -> bool {
 /// The multi-stride spring LP (module docs, "What is convex"): `min λ Ē⁺/Ē⁺₀ + (1−λ) P⁺/P⁺₀` over
 /// `k` with the actuator torque `base + Θᵀk`, epigraph variables `e_ij ≥ max(P_ij, 0)` and
 /// `t ≥ max(P_ij, 0)`, in Clarabel's form `A x + s = b, s ≥ 0`. Returns `(k, objective, time)`.
+#[allow(clippy::needless_range_loop)] // several arrays share the sample index
 fn spring_lp(
     strides: &[CodesignStride],
     bases: &[Vec<f64>],
@@ -1106,6 +1107,18 @@ pub fn pareto_front(designs: &[DesignEval]) -> Vec<usize> {
     out
 }
 
+/// Appends one evaluation's designs (one per drive) and returns their indices: (designs, figures
+/// per drive, spring, ET, MACCEPA setting, cam ok).
+type PushDesigns<'a> = dyn Fn(
+        &mut Vec<DesignEval>,
+        Vec<Vec<StrideFigures>>,
+        Option<usize>,
+        bool,
+        Option<MaccepaSetting>,
+        bool,
+    ) -> Vec<usize>
+    + 'a;
+
 #[allow(clippy::too_many_arguments)]
 fn search_maccepa(
     ev: &mut Evaluator<'_>,
@@ -1115,14 +1128,7 @@ fn search_maccepa(
     et: bool,
     cam_ok: bool,
     opts: &CodesignOptions,
-    push: &dyn Fn(
-        &mut Vec<DesignEval>,
-        Vec<Vec<StrideFigures>>,
-        Option<usize>,
-        bool,
-        Option<MaccepaSetting>,
-        bool,
-    ) -> Vec<usize>,
+    push: &PushDesigns<'_>,
 ) -> Result<(), CodesignError> {
     let (k0, k1) = opts.spring_range_n_per_m;
     let (p0, p1) = opts.pretension_range_m;
