@@ -1,12 +1,14 @@
 //! `ankle-design`: design tools over the ankle models (`ankle-core`), for the command line.
 //!
 //! `gait` and `spring-optimize` print a summary; `maccepa-search` writes CSV to stdout or to
-//! `--out`; `cam-profile` writes `--csv` and/or `--dxf`. Degrees and millimetres appear only in
+//! `--out`; `cam-profile` writes `--csv` and/or `--dxf`; `codesign` writes its tables, summary
+//! and cam profile to `--out DIR`. Degrees and millimetres appear only in
 //! option names that say so.
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+mod codesign;
 mod maccepa;
 mod spring;
 
@@ -37,6 +39,9 @@ enum Command {
     SpringOptimize(spring::SpringOptimizeArgs),
     /// Check a cam (Table 3 defaults) and write its profile as CSV and/or DXF.
     CamProfile(spring::CamProfileArgs),
+    /// Co-design the parallel spring, MACCEPA, energy transfer and drive; Pareto front and the
+    /// chosen design (spring, cam profile, MACCEPA settings, drive, per-stride table) in --out.
+    Codesign(codesign::CodesignArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -62,6 +67,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::MaccepaSearch(args) => maccepa::run(args),
         Command::SpringOptimize(a) => spring::spring_optimize(a),
         Command::CamProfile(a) => spring::cam_profile(a),
+        Command::Codesign(a) => codesign::run(a),
     }
 }
 

@@ -1,0 +1,481 @@
+//! `ankle-design codesign`: the co-design search of `ankle_core::codesign` on one or several
+//! strides, with its Pareto front, baselines and the chosen design written to a folder.
+//!
+//! # Data
+//! * `--data winter1991` / `--data winter2009`: the embedded stride (it has the knee, so the
+//!   energy transfer is available) at `--stride-s`.
+//! * `--data FILE` with a `speed_m_per_s` column (the Moore et al. 2015 cycle averages,
+//!   `moore2015_ankle_3speeds.csv`): for each of `--speeds`, the mean over that speed's trials of
+//!   the ankle angle and moment per kg at each gait percentage, with the mean stride time. Ankle
+//!   only: no ET. The angles are averaged as recorded; one polynomial over the three speeds of
+//!   one data set shares that set's angle zero.
+//! * any other `--data FILE`: a gait CSV of `GaitCycle::from_csv` (ET if it has the knee and GRF).
+//!
+//! Every stride is scaled to `--mass-kg` and resampled to `--samples`. The ET cable's ankle torque
+//! is knee-core's `energy_transfer` (default knee, stiff-cable model) on the same samples; that
+//! is why this lives here and not in ankle-core, which does not link knee-core (knee-core depends
+//! on ankle-core): the core takes the cable torque as data.
+//!
+//! # Output (`--out DIR`, SI units, unit in each header)
+//! `designs.csv` (every evaluated design), `pareto.csv` (the front), `baselines.csv` (per device
+//! class and ET setting, per stride: the figures of the closing comparison), `springs.csv` (the
+//! LP candidates and their cam constants), `chosen_strides.csv` (the chosen design's per-stride
+//! table; the least-violating design's when nothing is feasible), `summary.txt`, and, when the
+//! chosen design has a spring, `cam.csv` and `cam.dxf` (the profile, mm) by the existing export.
+
+use ankle_core::GaitCycle;
+use ankle_core::codesign::{
+    self, CodesignOptions, CodesignResult, CodesignStride, DesignEval, EtSearch, Objective,
+};
+use ankle_core::export::write_file_atomically;
+use ankle_core::motor::MotorChoice;
+use anyhow::{Context, bail};
+use std::collections::BTreeMap;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+
+/// Options of `codesign`.
+#[derive(Debug, clap::Args)]
+pub struct CodesignArgs {
+    /// `winter1991`, `winter2009`, a Moore-format CSV (with `speed_m_per_s`), or a gait CSV.
+    #[arg(long, default_value = "winter1991")]
+    pub data: String,
+    /// Walking speeds to take from a Moore-format CSV, m/s (comma separated).
+    #[arg(long, value_delimiter = ',')]
+    pub speeds: Vec<f64>,
+    /// Body mass, kg.
+    #[arg(long, default_value_t = 80.0)]
+    pub mass_kg: f64,
+    /// Stride duration of an embedded stride, s.
+    #[arg(long, default_value_t = 1.0)]
+    pub stride_s: f64,
+    /// Samples per stride.
+    #[arg(long, default_value_t = codesign::DEFAULT_SAMPLES)]
+    pub samples: usize,
+    /// Polynomial degrees of the parallel spring (comma separated; none = no PEA).
+    #[arg(long, value_delimiter = ',', default_value = "3")]
+    pub degrees: Vec<usize>,
+    /// LP mixes λ in [0, 1] (weight on energy; 1 − λ on peak power).
+    #[arg(long, value_delimiter = ',', default_value = "0.05,0.25,0.5,0.75,0.95")]
+    pub mixes: Vec<f64>,
+    /// Drives (comma separated: re30_86, ec4pole30_86, ec4pole30_14).
+    #[arg(long, value_delimiter = ',', default_value = "ec4pole30_14,ec4pole30_86,re30_86")]
+    pub drives: Vec<String>,
+    /// Energy transfer: off, on or both.
+    #[arg(long, default_value = "both")]
+    pub et: String,
+    /// The chosen design's objective: peak_power, energy or balanced.
+    #[arg(long, default_value = "balanced")]
+    pub objective: String,
+    /// Coarse grid points per MACCEPA axis.
+    #[arg(long, default_value_t = codesign::DEFAULT_COARSE)]
+    pub coarse: usize,
+    /// Pattern-step halvings after the grid.
+    #[arg(long, default_value_t = codesign::DEFAULT_REFINE_LEVELS)]
+    pub refine_levels: usize,
+    /// MACCEPA spring-rate box, N/m.
+    #[arg(long, default_value_t = 50e3)]
+    pub k_min_n_per_m: f64,
+    #[arg(long, default_value_t = 250e3)]
+    pub k_max_n_per_m: f64,
+    /// Pretension box, mm.
+    #[arg(long, default_value_t = 0.0)]
+    pub p_min_mm: f64,
+    #[arg(long, default_value_t = 20.0)]
+    pub p_max_mm: f64,
+    /// Direct drive only (no MACCEPA).
+    #[arg(long)]
+    pub no_maccepa: bool,
+    /// No progress bar (it is off anyway when stderr is not a terminal).
+    #[arg(long)]
+    pub no_progress: bool,
+    /// Output folder (created).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The strides of `--data` (module docs).
+pub fn load_strides(
+    data: &str,
+    speeds: &[f64],
+    mass_kg: f64,
+    stride_s: f64,
+    samples: usize,
+) -> anyhow::Result<Vec<CodesignStride>> {
+    let gaits: Vec<(String, GaitCycle)> = match data {
+        "winter1991" => vec![("winter1991".into(), GaitCycle::winter1991())],
+        "winter2009" => vec![("winter2009".into(), GaitCycle::winter2009())],
+        path => {
+            let text =
+                std::fs::read_to_string(path).with_context(|| format!("reading --data {path}"))?;
+            let header = text.lines().next().unwrap_or("");
+            if header.split(',').any(|c| c.trim() == "speed_m_per_s") {
+                if speeds.is_empty() {
+                    bail!("--data {path} has several speeds: give --speeds, e.g. 0.8,1.2,1.6");
+                }
+                speeds
+                    .iter()
+                    .map(|&v| Ok((format!("{v} m/s"), speed_mean(&text, path, v)?)))
+                    .collect::<anyhow::Result<_>>()?
+            } else {
+                vec![(path.to_string(), GaitCycle::from_csv(path)?)]
+            }
+        }
+    };
+    let mut out = Vec::new();
+    for (name, g) in gaits {
+        // The embedded strides keep their own duration unless scaled; Moore's carry theirs.
+        let st = if matches!(data, "winter1991" | "winter2009") { stride_s } else { g.stride_s() };
+        let g = g.scaled_to(mass_kg, st)?;
+        let et = if g.has_knee() && g.grf_vertical_n().is_some() {
+            let opts = knee_core::energy::EnergyOptions {
+                samples_per_stride: samples,
+                maccepa: None,
+                ..Default::default()
+            };
+            let knee = knee_core::Knee::new(knee_core::KneeConfig::default())?;
+            Some(knee_core::energy::energy_transfer(&g, &knee, &opts)?.ankle_et_torque_nm)
+        } else {
+            None
+        };
+        out.push(CodesignStride::from_gait(&g, samples, et)?.named(&name));
+    }
+    Ok(out)
+}
+
+/// The mean stride at speed `v` of a Moore-format CSV (per kg, gait % 0…99).
+fn speed_mean(text: &str, path: &str, v: f64) -> anyhow::Result<GaitCycle> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').map(str::trim).collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|c| *c == name)
+            .with_context(|| format!("--data {path}: no column {name}"))
+    };
+    let (cs, cp, ca, cm, ct, cr) = (
+        col("speed_m_per_s")?,
+        col("gait_pct")?,
+        col("ankle_angle_rad")?,
+        col("ankle_moment_Nm_per_kg")?,
+        col("stride_time_est_s")?,
+        col("trial")?,
+    );
+    // gait % (×1000, integer key) → (Σ angle, Σ moment, count); trial → stride time.
+    let mut acc: BTreeMap<i64, (f64, f64, usize)> = BTreeMap::new();
+    let mut trials: BTreeMap<String, f64> = BTreeMap::new();
+    for (ln, line) in lines.enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        let num = |c: usize| -> anyhow::Result<f64> {
+            f.get(c).and_then(|s| s.trim().parse::<f64>().ok()).with_context(|| {
+                format!("--data {path} line {}: column {} is not a number", ln + 2, header[c])
+            })
+        };
+        if (num(cs)? - v).abs() > 1e-6 {
+            continue;
+        }
+        let e = acc.entry((num(cp)? * 1000.0).round() as i64).or_insert((0.0, 0.0, 0));
+        e.0 += num(ca)?;
+        e.1 += num(cm)?;
+        e.2 += 1;
+        trials.insert(f[cr].trim().to_string(), num(ct)?);
+    }
+    if acc.is_empty() {
+        bail!("--data {path}: no rows at speed_m_per_s = {v}");
+    }
+    let pct: Vec<f64> = acc.keys().map(|&k| k as f64 / 1000.0).collect();
+    let ang: Vec<f64> = acc.values().map(|a| a.0 / a.2 as f64).collect();
+    let mom: Vec<f64> = acc.values().map(|a| a.1 / a.2 as f64).collect();
+    let stride = trials.values().sum::<f64>() / trials.len() as f64;
+    Ok(GaitCycle::from_arrays(
+        &format!("{v} m/s"),
+        Some(&pct),
+        None,
+        &ang,
+        &mom,
+        None,
+        None,
+        None,
+        None,
+        None,
+        true,
+        Some(stride),
+    )?)
+}
+
+/// The options of the arguments.
+fn options(a: &CodesignArgs) -> anyhow::Result<CodesignOptions> {
+    let drives =
+        a.drives.iter().map(|d| d.parse::<MotorChoice>()).collect::<Result<Vec<_>, _>>()?;
+    let et = match a.et.as_str() {
+        "off" => EtSearch::Off,
+        "on" => EtSearch::On,
+        "both" => EtSearch::Both,
+        other => bail!("--et {other:?} is not one of off, on, both"),
+    };
+    let objective = Objective::from_name(&a.objective).with_context(|| {
+        format!("--objective {:?} is not one of {:?}", a.objective, Objective::NAMES)
+    })?;
+    Ok(CodesignOptions {
+        degrees: a.degrees.clone(),
+        mixes: a.mixes.clone(),
+        drives,
+        et,
+        maccepa: !a.no_maccepa,
+        spring_range_n_per_m: (a.k_min_n_per_m, a.k_max_n_per_m),
+        pretension_range_m: (a.p_min_mm * 1e-3, a.p_max_mm * 1e-3),
+        coarse: a.coarse,
+        refine_levels: a.refine_levels,
+        objective,
+        ..Default::default()
+    })
+}
+
+/// A progress bar on stderr when it is a terminal (nothing otherwise).
+struct Progress {
+    on: bool,
+}
+
+impl Progress {
+    fn tick(&self, done: usize, total: usize) {
+        if !self.on {
+            return;
+        }
+        let width = 30;
+        let filled = if total > 0 { done * width / total } else { width };
+        let mut e = std::io::stderr();
+        let _ = write!(
+            e,
+            "\r[{}{}] {done}/{total} spring × ET combinations",
+            "#".repeat(filled),
+            ".".repeat(width - filled)
+        );
+        if done == total {
+            let _ = writeln!(e);
+        }
+        let _ = e.flush();
+    }
+}
+
+/// Runs `codesign`.
+pub fn run(a: CodesignArgs) -> anyhow::Result<()> {
+    let opts = options(&a)?;
+    let strides = load_strides(&a.data, &a.speeds, a.mass_kg, a.stride_s, a.samples)?;
+    let bar = Progress { on: !a.no_progress && std::io::stderr().is_terminal() };
+    let t0 = std::time::Instant::now();
+    let r = codesign::codesign(&strides, &opts, &mut |d, n| bar.tick(d, n))?;
+    let elapsed = t0.elapsed().as_secs_f64();
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    write(&a.out.join("designs.csv"), &designs_csv(&r, &(0..r.designs.len()).collect::<Vec<_>>()))?;
+    write(&a.out.join("pareto.csv"), &designs_csv(&r, &r.pareto))?;
+    write(&a.out.join("baselines.csv"), &baselines_csv(&r))?;
+    write(&a.out.join("springs.csv"), &springs_csv(&r))?;
+    let pick = r.chosen.unwrap_or(r.least_violation);
+    write(&a.out.join("chosen_strides.csv"), &strides_csv(&r.designs[pick]))?;
+    let mut summary = summary_text(&r, &strides, elapsed);
+    if let Some(cam) = r.cam_of(pick, &opts.cam) {
+        let cam = cam?;
+        let (lo, hi) = theta_range(&strides);
+        let p = cam.profile(lo, hi, ankle_core::cam::DEFAULT_PROFILE_POINTS)?;
+        p.write_csv_file(a.out.join("cam.csv")).context("writing cam.csv")?;
+        p.write_dxf_file(a.out.join("cam.dxf")).context("writing cam.dxf")?;
+        summary.push_str(&format!(
+            "cam: c = {:.6e} m², k_c = {} N/m, R_p = {} m, R_f = {} m, d = {} m over [{:.4}, {:.4}] rad (cam.csv, cam.dxf)\n",
+            cam.c_m2(),
+            cam.follower_rate_n_per_m(),
+            cam.prime_radius_m(),
+            cam.roller_radius_m(),
+            cam.eccentricity_m(),
+            lo,
+            hi
+        ));
+    }
+    write(&a.out.join("summary.txt"), &summary)?;
+    print!("{summary}");
+    println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+fn theta_range(strides: &[CodesignStride]) -> (f64, f64) {
+    strides
+        .iter()
+        .flat_map(|s| s.theta_rad.iter())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &t| (a.0.min(t), a.1.max(t)))
+}
+
+fn write(path: &Path, text: &str) -> anyhow::Result<()> {
+    write_file_atomically(path, |w| w.write_all(text.as_bytes()))
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+fn design_cells(r: &CodesignResult, d: &DesignEval) -> String {
+    let (deg, mix) = d
+        .spring
+        .map(|s| (r.springs[s].degree.to_string(), r.springs[s].mix.to_string()))
+        .unwrap_or_default();
+    let (k, p) = d
+        .maccepa
+        .map(|m| (m.spring_n_per_m.to_string(), m.pretension_m.to_string()))
+        .unwrap_or_default();
+    format!(
+        "{},{},{},{deg},{mix},{},{k},{p},{}",
+        d.class().name(),
+        d.drive.name(),
+        d.spring.map(|s| s.to_string()).unwrap_or_default(),
+        d.et,
+        d.cam_ok
+    )
+}
+
+const DESIGN_HEADER: &str =
+    "class,drive,spring,degree,mix,et,maccepa_spring_n_per_m,pretension_m,cam_ok";
+
+fn designs_csv(r: &CodesignResult, idx: &[usize]) -> String {
+    let mut s = format!(
+        "design,{DESIGN_HEADER},peak_power_w,energy_j_per_stride,objective,feasible,violation,fails\n"
+    );
+    for &i in idx {
+        let d = &r.designs[i];
+        s.push_str(&format!(
+            "{i},{},{},{},{},{},{},{}\n",
+            design_cells(r, d),
+            d.peak_power_w,
+            d.energy_j,
+            r.objective_of(i),
+            d.feasible,
+            d.violation,
+            d.failures().join(";")
+        ));
+    }
+    s
+}
+
+const STRIDE_HEADER: &str = "stride,peak_electrical_power_w,electrical_energy_j,net_electrical_energy_j,peak_current_a,peak_current_limit_a,rms_current_a,rms_current_limit_a,peak_speed_rad_s,peak_speed_limit_rad_s,peak_voltage_v,peak_voltage_limit_v,unreachable_samples,output_peak_power_w,output_positive_energy_j,fails";
+
+fn stride_cells(f: &codesign::StrideFigures) -> String {
+    format!(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        f.name,
+        f.peak_electrical_power_w,
+        f.electrical_energy_j,
+        f.net_electrical_energy_j,
+        f.peak_current_a,
+        f.peak_current_limit_a,
+        f.rms_current_a,
+        f.rms_current_limit_a,
+        f.peak_speed_rad_s,
+        f.peak_speed_limit_rad_s,
+        f.peak_voltage_v,
+        f.peak_voltage_limit_v,
+        f.unreachable_samples,
+        f.output_peak_power_w,
+        f.output_positive_energy_j,
+        f.failures().join(";")
+    )
+}
+
+fn strides_csv(d: &DesignEval) -> String {
+    let mut s = format!("{STRIDE_HEADER}\n");
+    for f in &d.strides {
+        s.push_str(&stride_cells(f));
+        s.push('\n');
+    }
+    s
+}
+
+fn baselines_csv(r: &CodesignResult) -> String {
+    let mut s = format!("design,{DESIGN_HEADER},feasible,{STRIDE_HEADER}\n");
+    for b in &r.baselines {
+        let d = &r.designs[b.design];
+        for f in &d.strides {
+            s.push_str(&format!(
+                "{},{},{},{}\n",
+                b.design,
+                design_cells(r, d),
+                d.feasible,
+                stride_cells(f)
+            ));
+        }
+    }
+    s
+}
+
+fn springs_csv(r: &CodesignResult) -> String {
+    let mut s = String::from(
+        "spring,degree,mix,et,coefficients_nm_per_rad_i,lp_objective,cam_c_m2,cam_error\n",
+    );
+    for (i, c) in r.springs.iter().enumerate() {
+        let k: Vec<String> = c.coefficients.iter().map(|v| v.to_string()).collect();
+        let (cc, err) = match &c.cam_c_m2 {
+            Ok(v) => (v.to_string(), String::new()),
+            Err(e) => (String::new(), e.replace(',', ";")),
+        };
+        s.push_str(&format!(
+            "{i},{},{},{},{},{},{cc},{err}\n",
+            c.degree,
+            c.mix,
+            c.et,
+            k.join(" "),
+            c.lp_objective
+        ));
+    }
+    s
+}
+
+fn summary_text(r: &CodesignResult, strides: &[CodesignStride], elapsed: f64) -> String {
+    let mut s = format!(
+        "codesign over {} stride(s) [{}], {} designs, {} MACCEPA evaluations, {:.2} s; objective {}\n",
+        strides.len(),
+        r.stride_names.join(", "),
+        r.designs.len(),
+        r.evaluations,
+        elapsed,
+        r.objective.name()
+    );
+    let describe = |d: &DesignEval| {
+        let spring = d
+            .spring
+            .map(|i| format!("spring k = {:?} N·m/rad^i", r.springs[i].coefficients))
+            .unwrap_or_else(|| "no parallel spring".into());
+        let mac = d
+            .maccepa
+            .map(|m| {
+                format!(
+                    "MACCEPA k = {:.0} N/m, P = {:.3} mm",
+                    m.spring_n_per_m,
+                    m.pretension_m * 1e3
+                )
+            })
+            .unwrap_or_else(|| "direct drive".into());
+        format!(
+            "{} | {spring} | {mac} | ET {} | drive {} | peak {:.1} W, energy {:.2} J/stride | {}",
+            d.class().name(),
+            if d.et { "on" } else { "off" },
+            d.drive.name(),
+            d.peak_power_w,
+            d.energy_j,
+            if d.feasible {
+                "feasible".to_string()
+            } else {
+                format!("INFEASIBLE (violation {:.3}: {})", d.violation, d.failures().join(", "))
+            }
+        )
+    };
+    match r.chosen_design() {
+        Some(d) => s.push_str(&format!("chosen: {}\n", describe(d))),
+        None => s.push_str(&format!(
+            "no feasible design; least violation: {}\n",
+            describe(&r.designs[r.least_violation])
+        )),
+    }
+    s.push_str(&format!("pareto front: {} designs\n", r.pareto.len()));
+    for b in &r.baselines {
+        s.push_str(&format!(
+            "best {} ET {}: {}\n",
+            b.class.name(),
+            b.et,
+            describe(&r.designs[b.design])
+        ));
+    }
+    s
+}
