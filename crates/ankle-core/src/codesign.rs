@@ -618,11 +618,16 @@ impl DesignEval {
     }
 }
 
-/// The best design of one class and ET setting (feasible if any, else least violation).
+/// The best design of one class and ET setting: constrained (the feasible design of least
+/// objective if any, else the least violation) or, with `unconstrained`, the least objective
+/// whatever the limits (what the device would give with a drive that fits; for comparing
+/// devices when nothing is feasible).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Baseline {
     pub class: DeviceClass,
     pub et: bool,
+    /// Ranked by objective alone, ignoring the limits.
+    pub unconstrained: bool,
     /// Index into [`CodesignResult::designs`].
     pub design: usize,
 }
@@ -1054,22 +1059,25 @@ pub fn codesign(
         }
     }
     let mut baselines = Vec::new();
-    for class in DeviceClass::ALL {
-        for &et in &ets {
-            let mut best: Option<usize> = None;
-            for (i, d) in designs.iter().enumerate() {
-                if d.class() != class || d.et != et {
-                    continue;
+    for unconstrained in [false, true] {
+        let merit = |i: usize| {
+            let d = &designs[i];
+            if unconstrained { (true, obj(i), 0.0) } else { (d.feasible, obj(i), d.violation) }
+        };
+        for class in DeviceClass::ALL {
+            for &et in &ets {
+                let mut best: Option<usize> = None;
+                for (i, d) in designs.iter().enumerate() {
+                    if d.class() != class || d.et != et {
+                        continue;
+                    }
+                    if best.is_none_or(|b| better(merit(i), merit(b))) {
+                        best = Some(i);
+                    }
                 }
-                let m = (d.feasible, obj(i), d.violation);
-                if best
-                    .is_none_or(|b| better(m, (designs[b].feasible, obj(b), designs[b].violation)))
-                {
-                    best = Some(i);
+                if let Some(design) = best {
+                    baselines.push(Baseline { class, et, unconstrained, design });
                 }
-            }
-            if let Some(design) = best {
-                baselines.push(Baseline { class, et, design });
             }
         }
     }

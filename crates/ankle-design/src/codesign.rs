@@ -384,12 +384,13 @@ fn strides_csv(d: &DesignEval) -> String {
 }
 
 fn baselines_csv(r: &CodesignResult) -> String {
-    let mut s = format!("design,{DESIGN_HEADER},feasible,{STRIDE_HEADER}\n");
+    let mut s = format!("ranking,design,{DESIGN_HEADER},feasible,{STRIDE_HEADER}\n");
     for b in &r.baselines {
         let d = &r.designs[b.design];
         for f in &d.strides {
             s.push_str(&format!(
-                "{},{},{},{}\n",
+                "{},{},{},{},{}\n",
+                if b.unconstrained { "unconstrained" } else { "constrained" },
                 b.design,
                 design_cells(r, d),
                 d.feasible,

@@ -16,6 +16,8 @@ mod motor;
 
 mod spring;
 
+mod codesign;
+
 mod knee;
 
 #[pymodule]
@@ -29,6 +31,8 @@ fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     motor::register(m)?;
 
     spring::register(m)?;
+
+    codesign::register(m)?;
 
     knee::register(m)?;
 

@@ -66,6 +66,9 @@ from ._pyankle import (
     table2_rows,
 )
 
+# --- co-design: parallel spring, MACCEPA, energy transfer, drive ---
+from ._pyankle import CodesignResult, codesign
+
 # --- knee ---
 from ._pyankle import (
     EnergyTransfer,
@@ -109,7 +112,16 @@ from ._results import ResultRecord
 from .log import export_parquet
 
 _results.install(
-    [GaitCycle, MaccepaStride, DesignSearch, SpringOptimum, EnergyTransfer, MotorTrajectory, BenchAnalysis],
+    [
+        GaitCycle,
+        MaccepaStride,
+        DesignSearch,
+        SpringOptimum,
+        EnergyTransfer,
+        MotorTrajectory,
+        BenchAnalysis,
+        CodesignResult,
+    ],
     GaitCycle,
 )
 
@@ -156,6 +168,9 @@ __all__ = [
     "smallest_cam_constant",
     "spring_metrics",
     "table2_rows",
+    # co-design
+    "CodesignResult",
+    "codesign",
     # knee
     "EnergyTransfer",
     "GaitStateMachine",
