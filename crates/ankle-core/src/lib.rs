@@ -32,6 +32,8 @@
 //!   sizing on the commanded stride ([`motor::fig6`]).
 //! * [`spring`]: the optimal parallel spring (Realmuto et al. §3, Clarabel LP) and its metrics.
 //! * [`cam`]: cam synthesis for that spring: follower law, pressure angle, curvature, DXF.
+//! * [`codesign`]: the parallel spring, MACCEPA, energy transfer and drive chosen together
+//!   (convex spring LP inside a grid + pattern search), Pareto front of peak power and energy.
 //! * [`bench_analysis`]: the static bench test of a cam spring (Realmuto et al. §5).
 //! * [`export`]: design files written whole or not at all (temporary file, then rename).
 //!

@@ -403,7 +403,7 @@ fn baselines_csv(r: &CodesignResult) -> String {
 
 fn springs_csv(r: &CodesignResult) -> String {
     let mut s = String::from(
-        "spring,degree,mix,et,coefficients_nm_per_rad_i,lp_objective,cam_c_m2,cam_error\n",
+        "spring,degree,mix,et,coefficients_nm_per_rad_i,lp_objective,lp_solve_time_s,cam_c_m2,cam_error\n",
     );
     for (i, c) in r.springs.iter().enumerate() {
         let k: Vec<String> = c.coefficients.iter().map(|v| v.to_string()).collect();
@@ -412,12 +412,13 @@ fn springs_csv(r: &CodesignResult) -> String {
             Err(e) => (String::new(), e.replace(',', ";")),
         };
         s.push_str(&format!(
-            "{i},{},{},{},{},{},{cc},{err}\n",
+            "{i},{},{},{},{},{},{},{cc},{err}\n",
             c.degree,
             c.mix,
             c.et,
             k.join(" "),
-            c.lp_objective
+            c.lp_objective,
+            c.solve_time_s
         ));
     }
     s

@@ -12,10 +12,10 @@ fn ankle_design(args: &[&str]) -> (bool, String, String) {
 }
 
 #[test]
-fn help_lists_the_four_design_subcommands() {
+fn help_lists_the_design_subcommands() {
     let (ok, out, err) = ankle_design(&["--help"]);
     assert!(ok, "{err}");
-    for c in ["gait", "maccepa-search", "spring-optimize", "cam-profile"] {
+    for c in ["gait", "maccepa-search", "spring-optimize", "cam-profile", "codesign"] {
         assert!(out.lines().any(|l| l.trim_start().starts_with(c)), "`{c}` missing from:\n{out}");
     }
 }
@@ -42,4 +42,64 @@ fn a_bad_mass_fails_naming_the_field_and_the_limit() {
     assert!(!ok);
     assert!(err.contains("ankle-design: ") && err.contains("mass_kg = -3"), "{err}");
     assert!(err.contains("(0, 500] kg"), "{err}");
+}
+
+fn moore_csv() -> String {
+    format!(
+        "{}/../pyankle/python/pyankle/data/moore2015_ankle_3speeds.csv",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+#[test]
+fn codesign_on_two_moore_speeds_writes_every_table_and_the_per_speed_rows() {
+    let dir = std::env::temp_dir().join(format!("ankle-design-codesign-{}", std::process::id()));
+    let out = dir.to_str().unwrap();
+    let data = moore_csv();
+    let (ok, stdout, err) = ankle_design(&[
+        "codesign",
+        "--data",
+        &data,
+        "--speeds",
+        "0.8,1.6",
+        "--mass-kg",
+        "40",
+        "--samples",
+        "200",
+        "--coarse",
+        "3",
+        "--refine-levels",
+        "1",
+        "--mixes",
+        "0.5",
+        "--drives",
+        "ec4pole30_86",
+        "--out",
+        out,
+    ]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("codesign over 2 stride(s) [0.8 m/s, 1.6 m/s]"), "{stdout}");
+    // Not a terminal: no progress bar on stderr.
+    assert!(!err.contains("combinations"), "{err}");
+    for f in ["designs.csv", "pareto.csv", "baselines.csv", "springs.csv", "chosen_strides.csv"] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    let strides = std::fs::read_to_string(dir.join("chosen_strides.csv")).unwrap();
+    let rows: Vec<&str> = strides.lines().collect();
+    assert_eq!(rows.len(), 3, "{strides}");
+    assert!(rows[1].starts_with("0.8 m/s,") && rows[2].starts_with("1.6 m/s,"));
+    // Moore has no knee: ET is never on.
+    let designs = std::fs::read_to_string(dir.join("designs.csv")).unwrap();
+    let et_col = designs.lines().next().unwrap().split(',').position(|c| c == "et").unwrap();
+    assert!(designs.lines().skip(1).all(|l| l.split(',').nth(et_col) == Some("false")));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn codesign_without_speeds_on_a_multi_speed_file_names_the_option() {
+    let (ok, _, err) = ankle_design(&["codesign", "--data", &moore_csv(), "--out", "/nonexistent"]);
+    assert!(!ok && err.contains("--speeds"), "{err}");
+    let (ok, _, err) =
+        ankle_design(&["codesign", "--data", &moore_csv(), "--speeds", "0.9", "--out", "/x"]);
+    assert!(!ok && err.contains("no rows at speed_m_per_s = 0.9"), "{err}");
 }
