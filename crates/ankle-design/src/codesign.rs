@@ -102,14 +102,22 @@ pub fn load_strides(
     stride_s: f64,
     samples: usize,
 ) -> anyhow::Result<Vec<CodesignStride>> {
+    let multi = |path: &str| -> anyhow::Result<Option<String>> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading --data {path}"))?;
+        let header = text.lines().next().unwrap_or("");
+        Ok(header.split(',').any(|c| c.trim() == "speed_m_per_s").then_some(text))
+    };
     let gaits: Vec<(String, GaitCycle)> = match data {
+        "winter1991" | "winter2009" if !speeds.is_empty() => {
+            bail!(
+                "--speeds applies to a multi-speed CSV (with speed_m_per_s), not to --data {data}"
+            )
+        }
         "winter1991" => vec![("winter1991".into(), GaitCycle::winter1991())],
         "winter2009" => vec![("winter2009".into(), GaitCycle::winter2009())],
-        path => {
-            let text =
-                std::fs::read_to_string(path).with_context(|| format!("reading --data {path}"))?;
-            let header = text.lines().next().unwrap_or("");
-            if header.split(',').any(|c| c.trim() == "speed_m_per_s") {
+        path => match multi(path)? {
+            Some(text) => {
                 if speeds.is_empty() {
                     bail!("--data {path} has several speeds: give --speeds, e.g. 0.8,1.2,1.6");
                 }
@@ -117,10 +125,12 @@ pub fn load_strides(
                     .iter()
                     .map(|&v| Ok((format!("{v} m/s"), speed_mean(&text, path, v)?)))
                     .collect::<anyhow::Result<_>>()?
-            } else {
-                vec![(path.to_string(), GaitCycle::from_csv(path)?)]
             }
-        }
+            None if !speeds.is_empty() => bail!(
+                "--speeds applies to a multi-speed CSV (with speed_m_per_s), not to --data {path}"
+            ),
+            None => vec![(path.to_string(), GaitCycle::from_csv(path)?)],
+        },
     };
     let mut out = Vec::new();
     for (name, g) in gaits {
@@ -178,7 +188,8 @@ fn speed_mean(text: &str, path: &str, v: f64) -> anyhow::Result<GaitCycle> {
         e.0 += num(ca)?;
         e.1 += num(cm)?;
         e.2 += 1;
-        trials.insert(f[cr].trim().to_string(), num(ct)?);
+        let trial = f.get(cr).map_or("", |t| t.trim()).to_string();
+        trials.insert(trial, num(ct)?);
     }
     if acc.is_empty() {
         bail!("--data {path}: no rows at speed_m_per_s = {v}");
@@ -242,7 +253,7 @@ impl Progress {
             return;
         }
         let width = 30;
-        let filled = if total > 0 { done * width / total } else { width };
+        let filled = (done * width).checked_div(total).unwrap_or(width).min(width);
         let mut e = std::io::stderr();
         let _ = write!(
             e,

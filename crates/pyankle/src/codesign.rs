@@ -35,6 +35,9 @@ pub struct CodesignResult {
     cam: core::CamDesign,
 }
 
+/// One per-stride column of [`CodesignResult::design`].
+type Column = fn(&core::StrideFigures) -> f64;
+
 fn index_array(py: Python<'_>, v: Vec<i64>) -> Bound<'_, PyArray1<i64>> {
     let a = PyArray1::from_vec(py, v);
     a.readwrite().make_nonwriteable();
@@ -235,25 +238,23 @@ impl CodesignResult {
         o.set_item("violation", d.violation)?;
         o.set_item("fails", d.failures())?;
         let t = PyDict::new(py);
-        let col = |f: &dyn Fn(&core::StrideFigures) -> f64| -> Vec<f64> {
-            d.strides.iter().map(f).collect()
-        };
+        let col = |f: Column| -> Vec<f64> { d.strides.iter().map(f).collect() };
         t.set_item("stride", d.strides.iter().map(|s| s.name.clone()).collect::<Vec<_>>())?;
-        let cols: [(&str, &dyn Fn(&core::StrideFigures) -> f64); 14] = [
-            ("peak_electrical_power_w", &|s| s.peak_electrical_power_w),
-            ("electrical_energy_j", &|s| s.electrical_energy_j),
-            ("net_electrical_energy_j", &|s| s.net_electrical_energy_j),
-            ("peak_current_a", &|s| s.peak_current_a),
-            ("peak_current_limit_a", &|s| s.peak_current_limit_a),
-            ("rms_current_a", &|s| s.rms_current_a),
-            ("rms_current_limit_a", &|s| s.rms_current_limit_a),
-            ("peak_speed_rad_s", &|s| s.peak_speed_rad_s),
-            ("peak_speed_limit_rad_s", &|s| s.peak_speed_limit_rad_s),
-            ("peak_voltage_v", &|s| s.peak_voltage_v),
-            ("peak_voltage_limit_v", &|s| s.peak_voltage_limit_v),
-            ("unreachable_samples", &|s| s.unreachable_samples as f64),
-            ("output_peak_power_w", &|s| s.output_peak_power_w),
-            ("output_positive_energy_j", &|s| s.output_positive_energy_j),
+        let cols: [(&str, Column); 14] = [
+            ("peak_electrical_power_w", |s| s.peak_electrical_power_w),
+            ("electrical_energy_j", |s| s.electrical_energy_j),
+            ("net_electrical_energy_j", |s| s.net_electrical_energy_j),
+            ("peak_current_a", |s| s.peak_current_a),
+            ("peak_current_limit_a", |s| s.peak_current_limit_a),
+            ("rms_current_a", |s| s.rms_current_a),
+            ("rms_current_limit_a", |s| s.rms_current_limit_a),
+            ("peak_speed_rad_s", |s| s.peak_speed_rad_s),
+            ("peak_speed_limit_rad_s", |s| s.peak_speed_limit_rad_s),
+            ("peak_voltage_v", |s| s.peak_voltage_v),
+            ("peak_voltage_limit_v", |s| s.peak_voltage_limit_v),
+            ("unreachable_samples", |s| s.unreachable_samples as f64),
+            ("output_peak_power_w", |s| s.output_peak_power_w),
+            ("output_positive_energy_j", |s| s.output_positive_energy_j),
         ];
         for (name, f) in cols {
             t.set_item(name, readonly_vec(py, col(f)))?;
