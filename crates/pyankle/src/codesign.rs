@@ -298,7 +298,7 @@ impl CodesignResult {
     pretension_range_m = (0.0, 0.020),
     maccepa = true,
     names = None,
-))]
+), text_signature = "(gaits, samples=1000, degrees=[3], mixes=[0.05, 0.25, 0.5, 0.75, 0.95], drives=['ec4pole30_14', 'ec4pole30_86', 're30_86'], et='both', objective='balanced', coarse=9, refine_levels=4, spring_range_n_per_m=(50000.0, 250000.0), pretension_range_m=(0.0, 0.02), maccepa=True, names=None)")]
 #[allow(clippy::too_many_arguments)]
 fn codesign(
     py: Python<'_>,

@@ -96,3 +96,11 @@ def test_bad_arguments_raise_parameter_error_naming_the_argument() -> None:
         pyankle.codesign([GaitCycle.winter1991()])
     with pytest.raises(pyankle.ParameterError, match="design index"):
         _small(et="off").design(10**6)
+
+
+def test_the_signature_shows_the_defaults() -> None:
+    import inspect
+
+    p = inspect.signature(pyankle.codesign).parameters
+    assert p["samples"].default == 1000 and p["coarse"].default == 9 and p["refine_levels"].default == 4
+    assert p["mixes"].default == [0.05, 0.25, 0.5, 0.75, 0.95]
