@@ -58,6 +58,9 @@ pub struct CodesignArgs {
     /// LP mixes λ in [0, 1] (weight on energy; 1 − λ on peak power).
     #[arg(long, value_delimiter = ',', default_value = "0.05,0.25,0.5,0.75,0.95")]
     pub mixes: Vec<f64>,
+    /// Factors in (0, 1] on each LP spring, each a candidate (softer springs for the MACCEPA).
+    #[arg(long, value_delimiter = ',', default_value = "0.25,0.5,0.75,1")]
+    pub spring_scales: Vec<f64>,
     /// Drives (comma separated: re30_86, ec4pole30_86, ec4pole30_14).
     #[arg(long, value_delimiter = ',', default_value = "ec4pole30_14,ec4pole30_86,re30_86")]
     pub drives: Vec<String>,
@@ -230,6 +233,7 @@ fn options(a: &CodesignArgs) -> anyhow::Result<CodesignOptions> {
     Ok(CodesignOptions {
         degrees: a.degrees.clone(),
         mixes: a.mixes.clone(),
+        spring_scales: a.spring_scales.clone(),
         drives,
         et,
         maccepa: !a.no_maccepa,
@@ -302,8 +306,9 @@ pub fn run(a: CodesignArgs) -> anyhow::Result<()> {
         ));
     }
     write(&a.out.join("summary.txt"), &summary)?;
-    print!("{summary}");
-    println!("wrote {}", a.out.display());
+    // A closed stdout (`| head`) is not an error of the design: the files are written.
+    let mut out = std::io::stdout();
+    let _ = write!(out, "{summary}").and_then(|()| writeln!(out, "wrote {}", a.out.display()));
     Ok(())
 }
 
@@ -320,16 +325,19 @@ fn write(path: &Path, text: &str) -> anyhow::Result<()> {
 }
 
 fn design_cells(r: &CodesignResult, d: &DesignEval) -> String {
-    let (deg, mix) = d
+    let (deg, mix, scale) = d
         .spring
-        .map(|s| (r.springs[s].degree.to_string(), r.springs[s].mix.to_string()))
+        .map(|s| {
+            let c = &r.springs[s];
+            (c.degree.to_string(), c.mix.to_string(), c.scale.to_string())
+        })
         .unwrap_or_default();
     let (k, p) = d
         .maccepa
         .map(|m| (m.spring_n_per_m.to_string(), m.pretension_m.to_string()))
         .unwrap_or_default();
     format!(
-        "{},{},{},{deg},{mix},{},{k},{p},{}",
+        "{},{},{},{deg},{mix},{scale},{},{k},{p},{}",
         d.class().name(),
         d.drive.name(),
         d.spring.map(|s| s.to_string()).unwrap_or_default(),
@@ -339,7 +347,7 @@ fn design_cells(r: &CodesignResult, d: &DesignEval) -> String {
 }
 
 const DESIGN_HEADER: &str =
-    "class,drive,spring,degree,mix,et,maccepa_spring_n_per_m,pretension_m,cam_ok";
+    "class,drive,spring,degree,mix,scale,et,maccepa_spring_n_per_m,pretension_m,cam_ok";
 
 fn designs_csv(r: &CodesignResult, idx: &[usize]) -> String {
     let mut s = format!(
@@ -414,7 +422,7 @@ fn baselines_csv(r: &CodesignResult) -> String {
 
 fn springs_csv(r: &CodesignResult) -> String {
     let mut s = String::from(
-        "spring,degree,mix,et,coefficients_nm_per_rad_i,lp_objective,lp_solve_time_s,cam_c_m2,cam_error\n",
+        "spring,degree,mix,scale,et,coefficients_nm_per_rad_i,lp_objective,lp_solve_time_s,cam_c_m2,cam_error\n",
     );
     for (i, c) in r.springs.iter().enumerate() {
         let k: Vec<String> = c.coefficients.iter().map(|v| v.to_string()).collect();
@@ -423,9 +431,10 @@ fn springs_csv(r: &CodesignResult) -> String {
             Err(e) => (String::new(), e.replace(',', ";")),
         };
         s.push_str(&format!(
-            "{i},{},{},{},{},{},{},{cc},{err}\n",
+            "{i},{},{},{},{},{},{},{},{cc},{err}\n",
             c.degree,
             c.mix,
+            c.scale,
             c.et,
             k.join(" "),
             c.lp_objective,

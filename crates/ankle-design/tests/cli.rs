@@ -72,6 +72,8 @@ fn codesign_on_two_moore_speeds_writes_every_table_and_the_per_speed_rows() {
         "1",
         "--mixes",
         "0.5",
+        "--spring-scales",
+        "1",
         "--drives",
         "ec4pole30_86",
         "--out",

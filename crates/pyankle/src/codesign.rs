@@ -171,7 +171,7 @@ impl CodesignResult {
     fn evaluations(&self) -> usize {
         self.inner.evaluations
     }
-    /// The parallel-spring candidates: one dict each (degree, mix, et, coefficients in N·m/radⁱ,
+    /// The parallel-spring candidates: one dict each (degree, mix, scale, et, coefficients in N·m/radⁱ,
     /// lp_objective, cam_c_m2 or None, cam_error or None).
     #[getter]
     fn springs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
@@ -180,6 +180,7 @@ impl CodesignResult {
             let d = PyDict::new(py);
             d.set_item("degree", s.degree)?;
             d.set_item("mix", s.mix)?;
+            d.set_item("scale", s.scale)?;
             d.set_item("et", s.et)?;
             d.set_item("coefficients", readonly_vec(py, s.coefficients.clone()))?;
             d.set_item("lp_objective", s.lp_objective)?;
@@ -278,7 +279,7 @@ impl CodesignResult {
 /// electrical power (W) and electrical energy per stride (J), within the drive's current, speed
 /// and voltage limits, the MACCEPA's reach and the cam's pressure angle and curvature. See
 /// ``ankle_core::codesign`` for the method: the spring is the convex LP optimum for each degree
-/// and mix λ (weight on energy), the MACCEPA ``(k, P)`` a grid of ``coarse``² points refined by a
+/// and mix λ (weight on energy), each scaled by the factors ``spring_scales`` in (0, 1], the MACCEPA ``(k, P)`` a grid of ``coarse``² points refined by a
 /// pattern search (``refine_levels`` halvings). Ranges: ``spring_range_n_per_m`` N/m,
 /// ``pretension_range_m`` m. ``drives``: names of ``MotorChoice`` ("re30_86", "ec4pole30_86",
 /// "ec4pole30_14"). ``et``: "off", "on", "both". ``objective``: "peak_power", "energy",
@@ -289,6 +290,7 @@ impl CodesignResult {
     samples = core::DEFAULT_SAMPLES,
     degrees = vec![3],
     mixes = core::DEFAULT_MIXES.to_vec(),
+    spring_scales = core::DEFAULT_SPRING_SCALES.to_vec(),
     drives = vec!["ec4pole30_14".to_string(), "ec4pole30_86".to_string(), "re30_86".to_string()],
     et = "both",
     objective = "balanced",
@@ -298,7 +300,7 @@ impl CodesignResult {
     pretension_range_m = (0.0, 0.020),
     maccepa = true,
     names = None,
-), text_signature = "(gaits, samples=1000, degrees=[3], mixes=[0.05, 0.25, 0.5, 0.75, 0.95], drives=['ec4pole30_14', 'ec4pole30_86', 're30_86'], et='both', objective='balanced', coarse=9, refine_levels=4, spring_range_n_per_m=(50000.0, 250000.0), pretension_range_m=(0.0, 0.02), maccepa=True, names=None)")]
+), text_signature = "(gaits, samples=1000, degrees=[3], mixes=[0.05, 0.25, 0.5, 0.75, 0.95], spring_scales=[0.25, 0.5, 0.75, 1.0], drives=['ec4pole30_14', 'ec4pole30_86', 're30_86'], et='both', objective='balanced', coarse=9, refine_levels=4, spring_range_n_per_m=(50000.0, 250000.0), pretension_range_m=(0.0, 0.02), maccepa=True, names=None)")]
 #[allow(clippy::too_many_arguments)]
 fn codesign(
     py: Python<'_>,
@@ -306,6 +308,7 @@ fn codesign(
     samples: usize,
     degrees: Vec<usize>,
     mixes: Vec<f64>,
+    spring_scales: Vec<f64>,
     drives: Vec<String>,
     et: &str,
     objective: &str,
@@ -349,6 +352,7 @@ fn codesign(
     let opts = CodesignOptions {
         degrees,
         mixes,
+        spring_scales,
         drives,
         et,
         maccepa,

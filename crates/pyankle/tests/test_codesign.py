@@ -13,7 +13,7 @@ from pyankle import GaitCycle
 
 # Small and light enough that the EC-4pole 86:1 drive has feasible designs (at 80 kg, 1 s/stride
 # nothing is feasible: see test_at_80_kg_nothing_is_feasible_and_the_reason_is_named).
-SMALL = dict(samples=200, degrees=[2], mixes=[0.5], drives=["ec4pole30_86"], coarse=4, refine_levels=2)
+SMALL = dict(samples=200, degrees=[2], mixes=[0.5], spring_scales=[1.0], drives=["ec4pole30_86"], coarse=4, refine_levels=2)
 
 
 def _small(**kw: object) -> pyankle.CodesignResult:
@@ -78,7 +78,7 @@ def test_with_the_knee_et_is_searched_and_every_class_has_a_baseline() -> None:
 
 def test_at_80_kg_nothing_is_feasible_and_the_reason_is_named() -> None:
     g = GaitCycle.winter1991().scaled(mass_kg=80.0, stride_s=1.0)
-    r = pyankle.codesign([g], samples=200, mixes=[0.5], coarse=3, refine_levels=1, et="off")
+    r = pyankle.codesign([g], samples=200, mixes=[0.5], spring_scales=[1.0], coarse=3, refine_levels=1, et="off")
     assert r.chosen is None and len(r.pareto) == 0
     d = r.design(r.least_violation)
     assert not d["feasible"] and d["fails"] and d["violation"] > 0
@@ -104,3 +104,4 @@ def test_the_signature_shows_the_defaults() -> None:
     p = inspect.signature(pyankle.codesign).parameters
     assert p["samples"].default == 1000 and p["coarse"].default == 9 and p["refine_levels"].default == 4
     assert p["mixes"].default == [0.05, 0.25, 0.5, 0.75, 0.95]
+    assert p["spring_scales"].default == [0.25, 0.5, 0.75, 1.0]

@@ -34,6 +34,7 @@ fn small_opts(objective: Objective) -> CodesignOptions {
     CodesignOptions {
         degrees: vec![2],
         mixes: vec![0.5],
+        spring_scales: vec![1.0],
         drives: vec![MotorChoice::Ec4pole30_86],
         coarse: 5,
         refine_levels: 3,
@@ -279,7 +280,13 @@ fn at_80_kg_and_1_s_no_drive_is_feasible_and_the_reason_is_named() {
     // Winter at 80 kg, 1 stride/s (the paper's case): every design breaks a limit; the least
     // violating one says which.
     let s = winter(80.0, 1.0, 200);
-    let o = CodesignOptions { coarse: 3, refine_levels: 1, mixes: vec![0.5], ..Default::default() };
+    let o = CodesignOptions {
+        coarse: 3,
+        refine_levels: 1,
+        mixes: vec![0.5],
+        spring_scales: vec![1.0],
+        ..Default::default()
+    };
     let r = codesign(std::slice::from_ref(&s), &o, &mut |_, _| {}).unwrap();
     assert!(r.chosen.is_none() && r.pareto.is_empty());
     let l = &r.designs[r.least_violation];
@@ -306,6 +313,10 @@ fn bad_options_are_refused_naming_the_field() {
         err(CodesignOptions { mixes: vec![1.5], ..Default::default() }).contains("mixes = 1.5")
     );
     assert!(err(CodesignOptions { coarse: 1, ..Default::default() }).contains("coarse = 1"));
+    assert!(
+        err(CodesignOptions { spring_scales: vec![0.0], ..Default::default() })
+            .contains("spring_scales = 0")
+    );
     assert!(
         err(CodesignOptions { pretension_range_m: (0.0, 0.5), ..Default::default() })
             .contains("pretension_range_m")

@@ -462,6 +462,7 @@ def codesign(
     samples: int = 1000,
     degrees: list[int] = [3],
     mixes: list[float] = [0.05, 0.25, 0.5, 0.75, 0.95],
+    spring_scales: list[float] = [0.25, 0.5, 0.75, 1.0],
     drives: list[str] = ["ec4pole30_14", "ec4pole30_86", "re30_86"],
     et: str = "both",
     objective: str = "balanced",
