@@ -311,7 +311,7 @@ pub enum Objective {
     /// Electrical energy per stride, J.
     Energy,
     /// `peak/peak_dd + energy/energy_dd`, each normalised by the direct drive's (no spring, no
-    /// MACCEPA, no ET, same drive).
+    /// MACCEPA, no ET), the smallest over the drives searched (one scale for every drive).
     Balanced,
 }
 
@@ -697,7 +697,9 @@ impl CodesignResult {
 }
 
 fn direct_refs(designs: &[DesignEval]) -> HashMap<MotorChoice, (f64, f64)> {
-    // The spring-less direct drive without ET; with ET where only ET was searched.
+    // The spring-less direct drive without ET (with ET where only ET was searched), per drive;
+    // then one pair for every drive, the smallest peak and energy over the drives, so that the
+    // balanced objective compares designs across drives on one scale.
     let mut m = HashMap::new();
     for et in [false, true] {
         for d in designs {
@@ -706,6 +708,9 @@ fn direct_refs(designs: &[DesignEval]) -> HashMap<MotorChoice, (f64, f64)> {
             }
         }
     }
+    let p = m.values().map(|v| v.0).fold(f64::INFINITY, f64::min);
+    let e = m.values().map(|v| v.1).fold(f64::INFINITY, f64::min);
+    m.values_mut().for_each(|v| *v = (p, e));
     m
 }
 

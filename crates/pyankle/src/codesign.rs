@@ -77,7 +77,8 @@ impl CodesignResult {
     fn energy_j<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         readonly_vec(py, self.per_design(|d| d.energy_j))
     }
-    /// Per design: the objective value (balanced: normalised by the same drive's direct drive).
+    /// Per design: the objective value (balanced: peak and energy over the direct drive's, the
+    /// smallest over the drives searched).
     #[getter]
     fn objective<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         let v = (0..self.inner.designs.len()).map(|i| self.inner.objective_of(i)).collect();
