@@ -493,9 +493,14 @@ fn summary_text(r: &CodesignResult, strides: &[CodesignStride], elapsed: f64) ->
     s.push_str(&format!("pareto front: {} designs\n", r.pareto.len()));
     for b in &r.baselines {
         s.push_str(&format!(
-            "best {} ET {}: {}\n",
+            "best {} ET {} ({}): {}\n",
             b.class.name(),
-            b.et,
+            if b.et { "on" } else { "off" },
+            if b.unconstrained {
+                "by objective, ignoring the limits"
+            } else {
+                "within the limits first"
+            },
             describe(&r.designs[b.design])
         ));
     }
