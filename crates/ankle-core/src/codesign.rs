@@ -71,6 +71,31 @@
 //! tests check against an exhaustive grid finer than the final coarse spacing on a small case.
 //! Every evaluated point (all drives) enters the Pareto front (feasible, non-dominated in peak
 //! power and energy).
+//!
+//! # Figures (Moore et al. 2015 cycle averages at 0.8 / 1.2 / 1.6 m/s, 80 kg, 1000 samples)
+//! `cargo build --release -p ankle-design && python3 benches/codesign.py` (defaults: degree 3,
+//! 5 mixes × 4 scales, 9 × 9 grid + 4 levels, 3 drives; Moore has no knee, so no ET). **No design
+//! is feasible at 80 kg**: every one exceeds the RMS current (the nominal current) on the
+//! 1.6 m/s stride, and the 86:1 drives also the 24 V supply. Best of each class over the three
+//! strides (balanced objective), peak electrical power W / energy J per stride at 0.8, 1.2, 1.6
+//! m/s, ranked by the objective alone (the limits are reported, not loosened):
+//!
+//! | class (drive) | 0.8 m/s | 1.2 m/s | 1.6 m/s | fails |
+//! |---|---|---|---|---|
+//! | direct drive (EC-4pole 86:1) | 462 / 50.2 | 921 / 85.5 | 1464 / 119.2 | RMS current, speed, voltage |
+//! | PEA alone (EC-4pole 14:1) | 42 / 6.3 | 149 / 16.6 | 518 / 54.4 | RMS current at 1.6 |
+//! | MACCEPA alone, 150 kN/m, 7.5 mm (EC-4pole 86:1) | 122 / 15.4 | 216 / 33.9 | 293 / 61.8 | RMS current, voltage |
+//! | PEA + MACCEPA, 125 kN/m, 10 mm (EC-4pole 86:1) | 133 / 16.9 | 226 / 33.3 | 282 / 58.3 | RMS current, voltage |
+//!
+//! The MACCEPA lowers the peak (the co-design's 282 W is the lowest; the PEA's 518 W at
+//! 1.6 m/s), the parallel spring lowers the energy (the PEA alone's 25.8 J mean is the lowest;
+//! with a MACCEPA in series the LP spring, sized for the direct drive, helps less). The least
+//! violating design (violation 0.525) is PEA + MACCEPA (spring scaled 0.5, 75 kN/m, 15.6 mm,
+//! EC-4pole 86:1): peak voltage 25.1 / 26.6 / 31.9 V against 24 V, RMS current 4.2 / 6.0 /
+//! 7.9 A against 7.58 A. Feasible designs appear at 40 kg (206 of them; at 50 kg the
+//! least violation is 0.156, RMS current). Winter 1991 at 80 kg, 1 s, with ET: the least
+//! violation is PEA + MACCEPA + ET on the EC-4pole 14:1, 226 W and 29.8 J against the same
+//! drive's direct 1327 W / 161 J, still 45 % over the RMS current.
 
 use crate::cam::{Cam, CamError, CamLimits, CurvatureForm, smallest_cam_constant};
 use crate::gait::GaitCycle;
