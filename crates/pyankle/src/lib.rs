@@ -17,6 +17,8 @@ mod motor;
 
 mod spring;
 
+mod codesign;
+
 mod knee;
 
 #[pymodule]
@@ -30,6 +32,8 @@ fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     motor::register(m)?;
 
     spring::register(m)?;
+
+    codesign::register(m)?;
 
     knee::register(m)?;
 

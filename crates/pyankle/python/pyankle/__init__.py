@@ -66,6 +66,9 @@ from ._pyankle import (
     table2_rows,
 )
 
+# --- co-design: parallel spring, MACCEPA, energy transfer, drive ---
+from ._pyankle import CodesignResult, codesign
+
 # --- knee ---
 from ._pyankle import (
     EnergyTransfer,
@@ -112,7 +115,17 @@ from .log import export_parquet
 from .sweep import SweepResult, sweep
 
 _results.install(
-    [GaitCycle, MaccepaStride, DesignSearch, SpringOptimum, EnergyTransfer, MotorTrajectory, BenchAnalysis, SpringMetrics],
+    [
+        GaitCycle,
+        MaccepaStride,
+        DesignSearch,
+        SpringOptimum,
+        EnergyTransfer,
+        MotorTrajectory,
+        BenchAnalysis,
+        SpringMetrics,
+        CodesignResult,
+    ],
     GaitCycle,
 )
 
@@ -159,6 +172,9 @@ __all__ = [
     "smallest_cam_constant",
     "spring_metrics",
     "table2_rows",
+    # co-design
+    "CodesignResult",
+    "codesign",
     # knee
     "EnergyTransfer",
     "GaitStateMachine",
