@@ -85,7 +85,7 @@ pub enum ExportError {
 }
 
 /// Which radius-of-curvature formula a check uses (see the module docs).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum CurvatureForm {
     /// Eq 26 as printed (radial follower; ignores d). The paper's check.
     #[default]
@@ -125,7 +125,7 @@ pub const DEFAULT_DESIGN_MAP_POINTS: usize = 501;
 
 /// Limits of Eq 27 (defaults: [`DEFAULT_MAX_PRESSURE_ANGLE_RAD`] = 30°,
 /// [`DEFAULT_MIN_CURVATURE_OVER_ROLLER`] = 1.5).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CamLimits {
     /// Largest allowed |φ|, rad (default 30° = 0.5236 rad).
     pub max_pressure_angle_rad: f64,

@@ -363,7 +363,7 @@ impl Objective {
 }
 
 /// The cam whose manufacturability is checked (Realmuto Table 3 defaults).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CamDesign {
     /// Follower spring rate k_c, N/m.
     pub follower_rate_n_per_m: f64,
@@ -456,7 +456,7 @@ impl Default for CodesignOptions {
 }
 
 /// One parallel-spring candidate: the LP optimum of one degree, mix and ET setting.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SpringCandidate {
     /// Degree n.
     pub degree: usize,
@@ -487,7 +487,7 @@ pub struct MaccepaSetting {
 }
 
 /// One stride's figures of a design. SI units.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StrideFigures {
     /// The stride's name.
     pub name: String,
@@ -604,7 +604,7 @@ impl DeviceClass {
 }
 
 /// One evaluated design.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DesignEval {
     /// Index into [`CodesignResult::springs`], or `None` (no parallel spring).
     pub spring: Option<usize>,
@@ -660,7 +660,7 @@ impl DesignEval {
 /// objective if any, else the least violation) or, with `unconstrained`, the least objective
 /// whatever the limits (what the device would give with a drive that fits; for comparing
 /// devices when nothing is feasible).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Baseline {
     pub class: DeviceClass,
     pub et: bool,
@@ -671,7 +671,7 @@ pub struct Baseline {
 }
 
 /// What [`codesign`] found.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CodesignResult {
     /// The stride names, in order.
     pub stride_names: Vec<String>,

@@ -52,6 +52,25 @@ impl CodesignResult {
 
 #[pymethods]
 impl CodesignResult {
+    /// Pickles as a `CodesignResult` (its data; see `pyankle._results`), for
+    /// `multiprocessing`/`joblib`.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, pyo3::types::PyBytes>,))> {
+        let r = slf.get();
+        crate::pickle::reduce(slf, &(&r.inner, &r.cam))
+    }
+
+    /// Rebuilds a pickled `CodesignResult` (see `__reduce__`).
+    #[staticmethod]
+    fn _from_state(state: &[u8]) -> PyResult<Self> {
+        let (inner, cam) = crate::pickle::restore::<(core::CodesignResult, core::CamDesign)>(
+            state,
+            "CodesignResult",
+        )?;
+        Ok(Self { inner, cam })
+    }
+
     /// Number of evaluated designs.
     #[getter]
     fn n_designs(&self) -> usize {
@@ -62,7 +81,7 @@ impl CodesignResult {
     fn stride_names(&self) -> Vec<String> {
         self.inner.stride_names.clone()
     }
-    /// The objective of ``chosen``: "peak_power", "energy" or "balanced".
+    /// The objective of ``chosen`` (a name): "peak_power", "energy" or "balanced".
     #[getter]
     fn objective_name(&self) -> &'static str {
         self.inner.objective.name()
@@ -95,7 +114,7 @@ impl CodesignResult {
     fn violation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         readonly_vec(py, self.per_design(|d| d.violation))
     }
-    /// Per design: ET on.
+    /// Per design: whether ET is on.
     #[getter]
     fn et<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
         let v: Vec<bool> = self.inner.designs.iter().map(|d| d.et).collect();
@@ -162,12 +181,13 @@ impl CodesignResult {
     fn chosen(&self) -> Option<usize> {
         self.inner.chosen
     }
-    /// The design with the least violation (what to look at when nothing is feasible).
+    /// The index of the design with the least violation (what to look at when nothing is
+    /// feasible).
     #[getter]
     fn least_violation(&self) -> usize {
         self.inner.least_violation
     }
-    /// MACCEPA tracking evaluations (each over every stride).
+    /// The number of MACCEPA tracking evaluations (each over every stride).
     #[getter]
     fn evaluations(&self) -> usize {
         self.inner.evaluations
