@@ -31,6 +31,7 @@
 //! * [`motor`]: a DC motor behind a gearbox, the drives Flynn et al. compare, and their Fig. 6
 //!   sizing on the commanded stride ([`motor::fig6`]).
 //! * [`spring`]: the optimal parallel spring (Realmuto et al. §3, Clarabel LP) and its metrics.
+//! * [`robust`]: one parallel spring for several strides (weighted sum or worst case of Eq 8).
 //! * [`cam`]: cam synthesis for that spring: follower law, pressure angle, curvature, DXF.
 //! * [`bench_analysis`]: the static bench test of a cam spring (Realmuto et al. §5).
 //! * [`export`]: design files written whole or not at all (temporary file, then rename).
@@ -58,6 +59,9 @@ pub mod motor;
 
 pub mod bench_analysis;
 pub mod cam;
+/// One parallel spring for several strides (speeds, subjects): weighted-sum and worst-case Eq 8,
+/// angle-zero alignment, the price of robustness.
+pub mod robust;
 pub mod spring;
 
 pub use gait::{GaitCycle, GaitError, GaitSample, Work};

@@ -74,10 +74,9 @@
 //! so both floors sit well above the paper's PEA₃ figures. These are what the data give; the method is not tuned
 //! to the paper's numbers.
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
+mod lp;
+pub use lp::SolveOptions;
+pub(crate) use lp::{Aggregate, solve as solve_lp};
 
 /// Highest polynomial degree the optimiser and [`ParallelSpring`] accept.
 pub const MAX_DEGREE: usize = 10;
@@ -441,142 +440,53 @@ fn check_weights(w: [f64; 3]) -> Result<(), OptimizeError> {
     Ok(())
 }
 
-/// Solves Eq 8 for a degree-`degree` spring with weights `w = [w1 w2 w3]` (see the module docs).
+/// Solves Eq 8 for a degree-`degree` spring with weights `w = [w1 w2 w3]` (see the module docs),
+/// by the working-set method with lean settings ([`SolveOptions::FAST`]).
 pub fn optimize(
     stride: &Stride<'_>,
     degree: usize,
     weights: [f64; 3],
 ) -> Result<SpringOptimum, OptimizeError> {
+    optimize_with(stride, degree, weights, SolveOptions::default())
+}
+
+/// The checks shared by every optimiser: degree, weights, and enough samples for the degree.
+pub(crate) fn check_problem(
+    stride: &Stride<'_>,
+    degree: usize,
+    weights: [f64; 3],
+) -> Result<(), OptimizeError> {
     if degree > MAX_DEGREE {
         return Err(OptimizeError::DegreeTooHigh { degree });
     }
     check_weights(weights)?;
-    let p = stride.len();
-    let nk = degree + 1;
+    let (p, nk) = (stride.len(), degree + 1);
     if p < nk {
         return Err(OptimizeError::TooFewSamplesForDegree { degree, got: p, min: nk });
     }
-    let [w1, w2, w3] = weights;
-    let theta_s = stride.theta.iter().fold(0.0_f64, |a, &t| a.max(t.abs()));
-    let theta_s = if theta_s > 0.0 { theta_s } else { 1.0 };
+    Ok(())
+}
 
-    // Variable layout: [k'(nk) | e(p) if w1 | t_P if w2 | t_T if w3].
-    let e0 = nk;
-    let ne = if w1 > 0.0 { p } else { 0 };
-    let tp_col = e0 + ne;
-    let np = usize::from(w2 > 0.0);
-    let tt_col = tp_col + np;
-    let nt = usize::from(w3 > 0.0);
-    let nvar = tt_col + nt;
-
-    let mut q = vec![0.0; nvar];
-    q[e0..e0 + ne].iter_mut().for_each(|v| *v = w1 * stride.dt);
-    if np == 1 {
-        q[tp_col] = w2;
-    }
-    if nt == 1 {
-        q[tt_col] = w3;
-    }
-
-    let mut rows = Vec::new();
-    let mut cols = Vec::new();
-    let mut vals = Vec::new();
-    let mut b = Vec::new();
-    let mut m = 0usize;
-    let push_poly = |rows: &mut Vec<usize>,
-                     cols: &mut Vec<usize>,
-                     vals: &mut Vec<f64>,
-                     row: usize,
-                     i: usize,
-                     scale: f64| {
-        let u = stride.theta[i] / theta_s;
-        let mut pw = 1.0;
-        for j in 0..nk {
-            let v = scale * pw;
-            if v != 0.0 {
-                rows.push(row);
-                cols.push(j);
-                vals.push(v);
-            }
-            pw *= u;
-        }
-    };
-    for i in 0..p {
-        let (td, w) = (stride.torque[i], stride.theta_dot[i]);
-        if ne > 0 {
-            push_poly(&mut rows, &mut cols, &mut vals, m, i, w);
-            rows.push(m);
-            cols.push(e0 + i);
-            vals.push(-1.0);
-            b.push(-td * w);
-            m += 1;
-            rows.push(m);
-            cols.push(e0 + i);
-            vals.push(-1.0);
-            b.push(0.0);
-            m += 1;
-        }
-        if np == 1 {
-            push_poly(&mut rows, &mut cols, &mut vals, m, i, w);
-            rows.push(m);
-            cols.push(tp_col);
-            vals.push(-1.0);
-            b.push(-td * w);
-            m += 1;
-        }
-        if nt == 1 {
-            for sign in [1.0, -1.0] {
-                push_poly(&mut rows, &mut cols, &mut vals, m, i, sign);
-                rows.push(m);
-                cols.push(tt_col);
-                vals.push(-1.0);
-                b.push(-sign * td);
-                m += 1;
-            }
-        }
-    }
-    if np == 1 {
-        rows.push(m);
-        cols.push(tp_col);
-        vals.push(-1.0);
-        b.push(0.0);
-        m += 1;
-    }
-
-    let a = CscMatrix::new_from_triplets(m, nvar, rows, cols, vals);
-    let pm = CscMatrix::<f64>::zeros((nvar, nvar));
-    let cones = [SupportedConeT::NonnegativeConeT(m)];
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .build()
-        .map_err(|e| OptimizeError::Setup { message: e.to_string() })?;
-    let mut solver = DefaultSolver::new(&pm, &q, &a, &b, &cones, settings)
-        .map_err(|e| OptimizeError::Setup { message: e.to_string() })?;
-    solver.solve();
-    let sol = &solver.solution;
-    let iterations = sol.iterations;
-    let name = || format!("{:?}", sol.status);
-    let status = match sol.status {
-        SolverStatus::Solved => SolveStatus::Solved,
-        SolverStatus::AlmostSolved => SolveStatus::AlmostSolved,
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            return Err(OptimizeError::Infeasible { status: name(), iterations });
-        }
-        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-            return Err(OptimizeError::Unbounded { status: name(), iterations });
-        }
-        _ => return Err(OptimizeError::Failed { status: name(), iterations }),
-    };
-    let mut k = [0.0; MAX_DEGREE + 1];
-    let mut scale = 1.0;
-    for (kj, xj) in k.iter_mut().zip(&sol.x[..nk]) {
-        *kj = xj / scale;
-        scale *= theta_s;
-    }
-    if k[..nk].iter().any(|v| !v.is_finite()) {
-        return Err(OptimizeError::Failed { status: "non-finite solution".into(), iterations });
-    }
-    let spring = ParallelSpring { k, len: nk };
+/// [`optimize`] with the solve chosen ([`SolveOptions::REFERENCE`]: the LP as written above,
+/// every sample in every epigraph, Clarabel's defaults; [`SolveOptions::FAST`], the default: the
+/// working set and lean settings, the same optimum). `iterations` and `solve_time_s` are summed
+/// over the LPs solved.
+pub fn optimize_with(
+    stride: &Stride<'_>,
+    degree: usize,
+    weights: [f64; 3],
+    options: SolveOptions,
+) -> Result<SpringOptimum, OptimizeError> {
+    check_problem(stride, degree, weights)?;
+    let sol = lp::solve(
+        std::slice::from_ref(stride),
+        &[1.0],
+        lp::Aggregate::Sum,
+        degree,
+        weights,
+        options,
+    )?;
+    let spring = ParallelSpring { k: sol.k, len: degree + 1 };
     let metrics = metrics(stride, &spring);
     let objective = metrics.objective(weights);
     Ok(SpringOptimum {
@@ -584,10 +494,10 @@ pub fn optimize(
         metrics,
         weights,
         objective,
-        solver_objective: sol.obj_val,
-        status,
-        iterations,
-        solve_time_s: sol.solve_time,
+        solver_objective: sol.solver_objective,
+        status: sol.status,
+        iterations: sol.iterations,
+        solve_time_s: sol.solve_time_s,
     })
 }
 
@@ -911,6 +821,11 @@ mod tests {
     /// Eq 8 in a second standard form: the power split `P_a = p⁺ − p⁻` with `p± ≥ 0` as equality
     /// rows in a zero cone (Eqs 11–12), raw monomials (no scaling), every epigraph always present.
     fn split_form_objective(s: &Stride<'_>, n: usize, w: [f64; 3]) -> f64 {
+        split_form_objective_tol(s, n, w, 1e-8)
+    }
+
+    /// [`split_form_objective`] with Clarabel's gap and feasibility tolerances set to `tol`.
+    fn split_form_objective_tol(s: &Stride<'_>, n: usize, w: [f64; 3], tol: f64) -> f64 {
         use clarabel::algebra::CscMatrix;
         use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT};
         let p = s.len();
@@ -965,7 +880,13 @@ mod tests {
         let a = CscMatrix::new_from_triplets(row, nvar, r, c, v);
         let cones =
             [SupportedConeT::ZeroConeT(nzero), SupportedConeT::NonnegativeConeT(row - nzero)];
-        let settings = DefaultSettingsBuilder::default().verbose(false).build().unwrap();
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .tol_gap_abs(tol)
+            .tol_gap_rel(tol)
+            .tol_feas(tol)
+            .build()
+            .unwrap();
         let pz = CscMatrix::<f64>::zeros((nvar, nvar));
         let mut solver = DefaultSolver::new(&pz, &q, &a, &b, &cones, settings).unwrap();
         solver.solve();
@@ -986,6 +907,34 @@ mod tests {
                     assert!(
                         (a - b).abs() <= 1e-6 * (1.0 + b.abs()),
                         "n = {n}, w = {wt:?}: {a} vs {b}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_working_set_reaches_the_full_lps_objective() {
+        let g = winter80().resampled(1000).unwrap();
+        let (th, w, tq, dt) = synthetic(600);
+        let syn = Stride::new(&th, &w, &tq, dt).unwrap();
+        for s in [Stride::from_gait(&g), syn] {
+            for n in [0, 1, 3, 5] {
+                for wt in [
+                    [1.0, 1.0, 1.0],
+                    [0.0, 0.0, 1.0],
+                    [1.0, 0.0, 0.0],
+                    [0.0, 1.0, 0.0],
+                    [2.0, 0.3, 0.7],
+                ] {
+                    // The reference: the split form (every sample, another standard form) at
+                    // tolerance 1e-11. The full LP at Clarabel's default 1e-8 can be 1e-6 above
+                    // it on a flat optimal face (n = 5, torque only: 43.120219 vs 43.120164).
+                    let fast = optimize_with(&s, n, wt, SolveOptions::FAST).unwrap().objective;
+                    let full = split_form_objective_tol(&s, n, wt, 1e-11);
+                    assert!(
+                        (fast - full).abs() <= 1e-6 * (1.0 + full.abs()),
+                        "n = {n}, w = {wt:?}: {fast} vs {full}"
                     );
                 }
             }

@@ -1,0 +1,666 @@
+//! One parallel spring for several strides (speeds, subjects): the robust version of Realmuto's
+//! Eq 8 (see [`crate::spring`] for the model, units and signs).
+//!
+//! # Problem
+//! Strides `s = 1…S`, each with its own samples and period, and stride weights `λ_s > 0`. With
+//! `J_s(k) = w1 E⁺_s + w2 P⁺_s + w3 T_peak,s` (Eq 8 on stride `s`) and one polynomial `k` for all:
+//!
+//! ```text
+//! weighted sum:  min_k Σ_s λ_s J_s(k)
+//! worst case:    min_k max_s λ_s J_s(k)  =  min_{k,z} z  s.t.  z ≥ λ_s J_s(k)  ∀s   (epigraph)
+//! ```
+//!
+//! Both are LPs in the spring module's epigraph form (each stride keeps its own `e_i`, `t_P`,
+//! `t_T`; the worst case adds `z` and one row per stride), solved by the same working-set method
+//! and Clarabel. `λ_s = 1/J_s*` (each stride's own optimum) in the worst case minimises the largest
+//! ratio to each stride's own optimum; with per-kg torques (the Moore and Winter data before
+//! scaling) subjects of different mass count equally.
+//!
+//! # Aligning the angle zero
+//! One polynomial in θ means one zero of θ for every stride. Data sets put it in different places
+//! (Winter: foot perpendicular to the shank; Moore et al. 2015: a marker-based neutral, not a
+//! standing calibration, which differs between subjects by several degrees). [`AngleZero`] chooses:
+//! * [`AngleZero::HeelStrike`] (the default): each stride's angle is taken relative to its own
+//!   angle at heel strike (sample 0: the crate's gait phase 0 is heel strike), `θ' = θ − θ_s[0]`.
+//!   The spring is then a function of the angle travelled since heel strike; the prosthesis has
+//!   to place its cam's zero at the heel-strike angle, which is where a cam fitted to a user is
+//!   set anyway. This is the choice for strides of different subjects or data sets.
+//! * [`AngleZero::AsGiven`]: the angles as they are — right when every stride shares one
+//!   calibrated zero (one prosthesis, one user, several speeds).
+//! * [`AngleZero::Offsets`]: offsets the caller chose (e.g. one per subject), subtracted.
+//!
+//! A constant shift of θ maps polynomials of degree n onto polynomials of degree n, so each
+//! stride's own optimum `J_s*` does not depend on the choice; only the shared spring does.
+//!
+//! # Price of robustness
+//! For each stride the report gives `J_s(k_robust)`, its own optimum `J_s*` (the single-stride
+//! optimiser on the same aligned stride) and the price `J_s(k_robust)/J_s* − 1` (≥ 0 up to the
+//! solver tolerance).
+
+use crate::spring::{
+    self, Aggregate, OptimizeError, ParallelSpring, SolveOptions, SpringMetrics, Stride,
+};
+
+/// How the strides' objectives are combined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RobustObjective {
+    /// `Σ_s λ_s J_s(k)`.
+    #[default]
+    WeightedSum,
+    /// `max_s λ_s J_s(k)`.
+    WorstCase,
+}
+
+impl RobustObjective {
+    /// `"weighted_sum"` or `"worst_case"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::WeightedSum => "weighted_sum",
+            Self::WorstCase => "worst_case",
+        }
+    }
+}
+
+/// Where each stride's angle zero is put before one polynomial is fitted (module docs).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum AngleZero {
+    /// θ relative to the stride's angle at heel strike (sample 0).
+    #[default]
+    HeelStrike,
+    /// The angles as given.
+    AsGiven,
+    /// These offsets (rad), one per stride, subtracted from its angles.
+    Offsets(Vec<f64>),
+}
+
+/// Why a robust spring could not be computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RobustError {
+    /// No stride at all.
+    #[error("robust spring needs at least one stride")]
+    NoStrides,
+    /// The stride weights are not one per stride.
+    #[error("stride_weights has {got} values but there are {expected} strides")]
+    WeightsLength { got: usize, expected: usize },
+    /// A stride weight is not positive and finite.
+    #[error("stride_weights[{index}] = {value} must be positive and finite")]
+    BadStrideWeight { index: usize, value: f64 },
+    /// The angle offsets are not one per stride.
+    #[error("angle offsets have {got} values but there are {expected} strides")]
+    OffsetsLength { got: usize, expected: usize },
+    /// An angle offset is not finite.
+    #[error("angle offset [{index}] = {value} rad must be finite")]
+    BadOffset { index: usize, value: f64 },
+    /// One stride's data or its own optimum failed.
+    #[error("stride {index}: {source}")]
+    Stride { index: usize, source: OptimizeError },
+    /// The shared LP failed.
+    #[error(transparent)]
+    Optimize(#[from] OptimizeError),
+}
+
+/// One stride's row of the report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StrideReport {
+    /// The offset subtracted from this stride's angles, rad.
+    pub angle_offset_rad: f64,
+    /// The stride weight λ_s.
+    pub weight: f64,
+    /// The robust spring's metrics on this stride (units follow the stride's torque).
+    pub metrics: SpringMetrics,
+    /// `J_s(k_robust)`, Eq 8 on this stride.
+    pub objective: f64,
+    /// `J_s*`, this stride's own optimum (same degree and weights).
+    pub own_optimum: f64,
+    /// The own optimum's spring, in the same aligned angle.
+    pub own_spring: ParallelSpring,
+    /// `J_s(k_robust)/J_s* − 1` (0 when `J_s* = 0` and `J_s(k_robust) = 0`, +∞ when only the
+    /// former is 0).
+    pub price_of_robustness: f64,
+}
+
+/// The robust spring and the per-stride report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobustOptimum {
+    /// The spring `[k_0 … k_n]` (N·m/radⁱ) on the aligned angle `θ − angle_offset_rad`.
+    pub spring: ParallelSpring,
+    pub objective_kind: RobustObjective,
+    /// Eq 8's weights `[w1 w2 w3]`.
+    pub weights: [f64; 3],
+    /// `Σ λ_s J_s` or `max λ_s J_s` at the returned spring.
+    pub objective: f64,
+    /// Clarabel's epigraph objective.
+    pub solver_objective: f64,
+    pub strides: Vec<StrideReport>,
+    pub status: spring::SolveStatus,
+    /// Interior-point iterations over every LP of the shared solve.
+    pub iterations: u32,
+    /// LPs solved by the working-set method for the shared spring.
+    pub lp_solves: u32,
+    /// Clarabel's time for the shared spring, s.
+    pub solve_time_s: f64,
+}
+
+/// One stride's owned samples (the aligned copy the LP needs).
+#[derive(Debug, Clone)]
+struct Owned {
+    theta: Vec<f64>,
+    offset: f64,
+}
+
+/// The robust spring of degree `degree` over `strides` (see the module docs). `stride_weights`
+/// `None` means 1 for every stride. `options` chooses the LP method (the default is the fast
+/// exact one).
+pub fn optimize_robust(
+    strides: &[Stride<'_>],
+    stride_weights: Option<&[f64]>,
+    objective: RobustObjective,
+    zero: &AngleZero,
+    degree: usize,
+    weights: [f64; 3],
+    options: SolveOptions,
+) -> Result<RobustOptimum, RobustError> {
+    if strides.is_empty() {
+        return Err(RobustError::NoStrides);
+    }
+    let ns = strides.len();
+    let lambda: Vec<f64> = match stride_weights {
+        None => vec![1.0; ns],
+        Some(w) => {
+            if w.len() != ns {
+                return Err(RobustError::WeightsLength { got: w.len(), expected: ns });
+            }
+            if let Some((index, &value)) =
+                w.iter().enumerate().find(|(_, v)| !(**v > 0.0 && v.is_finite()))
+            {
+                return Err(RobustError::BadStrideWeight { index, value });
+            }
+            w.to_vec()
+        }
+    };
+    let offsets: Vec<f64> = match zero {
+        AngleZero::HeelStrike => strides.iter().map(|s| s.theta_rad()[0]).collect(),
+        AngleZero::AsGiven => vec![0.0; ns],
+        AngleZero::Offsets(o) => {
+            if o.len() != ns {
+                return Err(RobustError::OffsetsLength { got: o.len(), expected: ns });
+            }
+            if let Some((index, &value)) = o.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(RobustError::BadOffset { index, value });
+            }
+            o.clone()
+        }
+    };
+    for (index, s) in strides.iter().enumerate() {
+        spring::check_problem(s, degree, weights)
+            .map_err(|source| RobustError::Stride { index, source })?;
+    }
+    let owned: Vec<Owned> = strides
+        .iter()
+        .zip(&offsets)
+        .map(|(s, &offset)| Owned {
+            theta: s.theta_rad().iter().map(|t| t - offset).collect(),
+            offset,
+        })
+        .collect();
+    let aligned: Vec<Stride<'_>> = strides
+        .iter()
+        .zip(&owned)
+        .map(|(s, o)| {
+            Stride::new(&o.theta, s.theta_dot_rad_s(), s.torque_nm(), s.dt_s())
+                .expect("a shifted copy of a valid stride is valid")
+        })
+        .collect();
+    let agg = match objective {
+        RobustObjective::WeightedSum => Aggregate::Sum,
+        RobustObjective::WorstCase => Aggregate::Max,
+    };
+    let sol = spring::solve_lp(&aligned, &lambda, agg, degree, weights, options)?;
+    let shared = ParallelSpring::new(&sol.k[..=degree]).expect("finite coefficients, degree ≤ max");
+    let mut reports = Vec::with_capacity(ns);
+    for (index, (s, o)) in aligned.iter().zip(&owned).enumerate() {
+        let m = spring::metrics(s, &shared);
+        let j = m.objective(weights);
+        let own = spring::optimize_with(s, degree, weights, options)
+            .map_err(|source| RobustError::Stride { index, source })?;
+        let price = if own.objective > 0.0 {
+            j / own.objective - 1.0
+        } else if j > 0.0 {
+            f64::INFINITY
+        } else {
+            0.0
+        };
+        reports.push(StrideReport {
+            angle_offset_rad: o.offset,
+            weight: lambda[index],
+            metrics: m,
+            objective: j,
+            own_optimum: own.objective,
+            own_spring: own.spring,
+            price_of_robustness: price,
+        });
+    }
+    let value = aggregate(objective, &reports);
+    Ok(RobustOptimum {
+        spring: shared,
+        objective_kind: objective,
+        weights,
+        objective: value,
+        solver_objective: sol.solver_objective,
+        strides: reports,
+        status: sol.status,
+        iterations: sol.iterations,
+        lp_solves: sol.lp_solves,
+        solve_time_s: sol.solve_time_s,
+    })
+}
+
+fn aggregate(kind: RobustObjective, r: &[StrideReport]) -> f64 {
+    let it = r.iter().map(|s| s.weight * s.objective);
+    match kind {
+        RobustObjective::WeightedSum => it.sum(),
+        RobustObjective::WorstCase => it.fold(f64::NEG_INFINITY, f64::max),
+    }
+}
+
+/// `Σ λ_s J_s(k)` or `max λ_s J_s(k)` of `spring` on `strides` (angles already aligned), for
+/// comparing any spring with the robust one.
+pub fn robust_objective(
+    strides: &[Stride<'_>],
+    stride_weights: &[f64],
+    kind: RobustObjective,
+    spring: &ParallelSpring,
+    weights: [f64; 3],
+) -> f64 {
+    let it = strides
+        .iter()
+        .zip(stride_weights)
+        .map(|(s, l)| l * spring::metrics(s, spring).objective(weights));
+    match kind {
+        RobustObjective::WeightedSum => it.sum(),
+        RobustObjective::WorstCase => it.fold(f64::NEG_INFINITY, f64::max),
+    }
+}
+
+/// One trial of a multi-trial per-kg ankle CSV (the columns of `moore2015_ankle_3speeds.csv`:
+/// `trial, subject_id, speed_m_per_s, stride_time_est_s, ankle_angle_rad,
+/// ankle_velocity_rad_per_s, ankle_moment_Nm_per_kg`, rows of one trial contiguous and in gait
+/// order from heel strike).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trial {
+    pub trial: u32,
+    pub subject_id: u32,
+    pub speed_m_s: f64,
+    /// Stride time, s; the sampling period is `stride_s / len`.
+    pub stride_s: f64,
+    pub theta_rad: Vec<f64>,
+    pub theta_dot_rad_s: Vec<f64>,
+    /// Ankle moment per kg, N·m/kg (dorsiflexion positive).
+    pub torque_nm_per_kg: Vec<f64>,
+}
+
+impl Trial {
+    /// The trial as a [`Stride`] (per kg), `dt = stride_s / len`.
+    pub fn stride(&self) -> Result<Stride<'_>, spring::StrideError> {
+        Stride::new(
+            &self.theta_rad,
+            &self.theta_dot_rad_s,
+            &self.torque_nm_per_kg,
+            self.stride_s / self.theta_rad.len().max(1) as f64,
+        )
+    }
+}
+
+/// Why a multi-trial CSV could not be read.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrialCsvError {
+    #[error("trial CSV has no header line")]
+    Empty,
+    #[error("trial CSV has no column `{0}`")]
+    MissingColumn(&'static str),
+    #[error("trial CSV line {line}: column `{column}` = {text:?} is not a number")]
+    BadNumber { line: usize, column: &'static str, text: String },
+}
+
+/// Reads the trials of a multi-trial CSV (see [`Trial`]), in file order.
+pub fn trials_from_csv(text: &str) -> Result<Vec<Trial>, TrialCsvError> {
+    const COLS: [&str; 7] = [
+        "trial",
+        "subject_id",
+        "speed_m_per_s",
+        "stride_time_est_s",
+        "ankle_angle_rad",
+        "ankle_velocity_rad_per_s",
+        "ankle_moment_Nm_per_kg",
+    ];
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let (_, header) = lines.next().ok_or(TrialCsvError::Empty)?;
+    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let mut idx = [0usize; 7];
+    for (slot, c) in idx.iter_mut().zip(COLS) {
+        *slot = names.iter().position(|n| *n == c).ok_or(TrialCsvError::MissingColumn(c))?;
+    }
+    let mut out: Vec<Trial> = Vec::new();
+    for (ln, line) in lines {
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        let mut v = [0.0; 7];
+        for (k, (&i, c)) in idx.iter().zip(COLS).enumerate() {
+            let text = f.get(i).copied().unwrap_or("");
+            v[k] = text.parse::<f64>().map_err(|_| TrialCsvError::BadNumber {
+                line: ln + 1,
+                column: c,
+                text: text.to_string(),
+            })?;
+        }
+        let trial = v[0] as u32;
+        if out.last().is_none_or(|t| t.trial != trial) {
+            out.push(Trial {
+                trial,
+                subject_id: v[1] as u32,
+                speed_m_s: v[2],
+                stride_s: v[3],
+                theta_rad: Vec::new(),
+                theta_dot_rad_s: Vec::new(),
+                torque_nm_per_kg: Vec::new(),
+            });
+        }
+        let t = out.last_mut().expect("pushed above");
+        t.theta_rad.push(v[4]);
+        t.theta_dot_rad_s.push(v[5]);
+        t.torque_nm_per_kg.push(v[6]);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::GaitCycle;
+
+    /// Moore, Hnat & van den Bogert 2015 (CC0), three speeds; provenance in the `.md` beside it.
+    const MOORE: &str =
+        include_str!("../../pyankle/python/pyankle/data/moore2015_ankle_3speeds.csv");
+
+    fn moore() -> Vec<Trial> {
+        trials_from_csv(MOORE).unwrap()
+    }
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-6 * (1.0 + b.abs())
+    }
+
+    #[test]
+    fn the_moore_file_has_32_trials_of_100_samples_at_three_speeds() {
+        let t = moore();
+        assert_eq!(t.len(), 32);
+        assert!(t.iter().all(|t| t.theta_rad.len() == 100));
+        let mut speeds: Vec<f64> = t.iter().map(|t| t.speed_m_s).collect();
+        speeds.sort_by(f64::total_cmp);
+        speeds.dedup();
+        assert_eq!(speeds, [0.8, 1.2, 1.6]);
+        // Trial 16 (subject 7, 0.8 m/s): first sample of the file, 1.31268 s stride.
+        assert_eq!((t[0].trial, t[0].subject_id, t[0].stride_s), (16, 7, 1.31268));
+        assert_eq!(t[0].theta_rad[0], 0.0306237);
+    }
+
+    #[test]
+    fn one_stride_gives_the_single_stride_optimum() {
+        for g in [GaitCycle::winter1991().scaled_to(80.0, 1.0).unwrap().resampled(400).unwrap()] {
+            let s = Stride::from_gait(&g);
+            for (n, w) in [(3, [1.0, 1.0, 1.0]), (1, [0.0, 0.0, 1.0]), (4, [2.0, 0.5, 0.0])] {
+                let single = spring::optimize_with(&s, n, w, SolveOptions::REFERENCE).unwrap();
+                for kind in [RobustObjective::WeightedSum, RobustObjective::WorstCase] {
+                    let r = optimize_robust(
+                        &[s],
+                        None,
+                        kind,
+                        &AngleZero::HeelStrike,
+                        n,
+                        w,
+                        SolveOptions::default(),
+                    )
+                    .unwrap();
+                    assert!(
+                        close(r.objective, single.objective),
+                        "{kind:?} n={n}: {} vs {}",
+                        r.objective,
+                        single.objective
+                    );
+                    assert!(r.strides[0].price_of_robustness.abs() < 1e-6);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_same_stride_three_times_gives_the_single_stride_optimum() {
+        let t = moore();
+        let g = GaitCycle::winter1991().scaled_to(80.0, 1.0).unwrap().resampled(300).unwrap();
+        let strides = [Stride::from_gait(&g), t[1].stride().unwrap()];
+        for s in strides {
+            let single = spring::optimize_with(&s, 3, [1.0; 3], SolveOptions::REFERENCE).unwrap();
+            let three = [s, s, s];
+            let sum = optimize_robust(
+                &three,
+                None,
+                RobustObjective::WeightedSum,
+                &AngleZero::AsGiven,
+                3,
+                [1.0; 3],
+                SolveOptions::default(),
+            )
+            .unwrap();
+            // Σ of three equal objectives: 3 J*; the worst case: J*.
+            assert!(
+                close(sum.objective, 3.0 * single.objective),
+                "{} vs 3×{}",
+                sum.objective,
+                single.objective
+            );
+            let worst = optimize_robust(
+                &three,
+                None,
+                RobustObjective::WorstCase,
+                &AngleZero::HeelStrike,
+                3,
+                [1.0; 3],
+                SolveOptions::default(),
+            )
+            .unwrap();
+            assert!(
+                close(worst.objective, single.objective),
+                "{} vs {}",
+                worst.objective,
+                single.objective
+            );
+        }
+    }
+
+    /// Subject 7's three speeds, or every trial of the file.
+    fn subject(t: &[Trial], id: u32) -> Vec<&Trial> {
+        t.iter().filter(|t| t.subject_id == id).collect()
+    }
+
+    #[test]
+    fn the_worst_case_is_never_above_any_single_speed_designs_worst_case() {
+        let all = moore();
+        for group in [subject(&all, 7), subject(&all, 10), all.iter().collect()] {
+            let strides: Vec<Stride<'_>> = group.iter().map(|t| t.stride().unwrap()).collect();
+            for (n, w) in [(3, [1.0, 1.0, 1.0]), (2, [0.0, 0.0, 1.0])] {
+                let r = optimize_robust(
+                    &strides,
+                    None,
+                    RobustObjective::WorstCase,
+                    &AngleZero::HeelStrike,
+                    n,
+                    w,
+                    SolveOptions::default(),
+                )
+                .unwrap();
+                let aligned: Vec<Vec<f64>> = strides
+                    .iter()
+                    .map(|s| s.theta_rad().iter().map(|x| x - s.theta_rad()[0]).collect())
+                    .collect();
+                let al: Vec<Stride<'_>> = strides
+                    .iter()
+                    .zip(&aligned)
+                    .map(|(s, th)| {
+                        Stride::new(th, s.theta_dot_rad_s(), s.torque_nm(), s.dt_s()).unwrap()
+                    })
+                    .collect();
+                let ones = vec![1.0; al.len()];
+                for (i, rep) in r.strides.iter().enumerate() {
+                    // Its own design, judged on every stride.
+                    let wc = robust_objective(
+                        &al,
+                        &ones,
+                        RobustObjective::WorstCase,
+                        &rep.own_spring,
+                        w,
+                    );
+                    assert!(r.objective <= wc * (1.0 + 1e-6), "stride {i}: {} > {wc}", r.objective);
+                    assert!(rep.price_of_robustness >= -1e-6, "{}", rep.price_of_robustness);
+                }
+                // The worst case is the largest per-stride objective, and the epigraph agrees.
+                let max = r.strides.iter().map(|s| s.objective).fold(0.0, f64::max);
+                assert!(close(r.objective, max));
+                assert!(close(r.objective, r.solver_objective));
+            }
+        }
+    }
+
+    #[test]
+    fn the_working_set_reaches_the_full_lps_objective_over_several_strides() {
+        let all = moore();
+        let g = GaitCycle::winter1991().scaled_to(1.0, 1.1).unwrap().resampled(700).unwrap();
+        let mut strides: Vec<Stride<'_>> =
+            subject(&all, 5).iter().map(|t| t.stride().unwrap()).collect();
+        strides.push(Stride::from_gait(&g));
+        for kind in [RobustObjective::WeightedSum, RobustObjective::WorstCase] {
+            for (n, w) in [(3, [1.0, 1.0, 1.0]), (5, [1.0, 0.0, 0.5])] {
+                let run = |o| {
+                    optimize_robust(
+                        &strides,
+                        Some(&[1.0, 2.0, 1.0, 0.5]),
+                        kind,
+                        &AngleZero::HeelStrike,
+                        n,
+                        w,
+                        o,
+                    )
+                    .unwrap()
+                    .objective
+                };
+                let (fast, full) = (run(SolveOptions::FAST), run(SolveOptions::REFERENCE));
+                assert!(close(fast, full), "{kind:?} n={n}: {fast} vs {full}");
+            }
+        }
+    }
+
+    #[test]
+    fn alignment_changes_the_shared_spring_not_each_strides_own_optimum() {
+        let all = moore();
+        let strides: Vec<Stride<'_>> =
+            subject(&all, 8).iter().map(|t| t.stride().unwrap()).collect();
+        let run = |z: &AngleZero| {
+            optimize_robust(
+                &strides,
+                None,
+                RobustObjective::WorstCase,
+                z,
+                3,
+                [1.0; 3],
+                SolveOptions::default(),
+            )
+            .unwrap()
+        };
+        let (hs, given) = (run(&AngleZero::HeelStrike), run(&AngleZero::AsGiven));
+        for (a, b) in hs.strides.iter().zip(&given.strides) {
+            assert!(close(a.own_optimum, b.own_optimum), "{} vs {}", a.own_optimum, b.own_optimum);
+            assert_eq!(b.angle_offset_rad, 0.0);
+        }
+        assert_eq!(
+            hs.strides[0].angle_offset_rad,
+            all.iter().find(|t| t.subject_id == 8).unwrap().theta_rad[0]
+        );
+    }
+
+    #[test]
+    fn bad_inputs_are_typed_errors() {
+        let t = moore();
+        let s = [t[0].stride().unwrap(), t[1].stride().unwrap()];
+        let run = |w: Option<&[f64]>, z: &AngleZero, n: usize| {
+            optimize_robust(
+                &s,
+                w,
+                RobustObjective::WorstCase,
+                z,
+                n,
+                [1.0; 3],
+                SolveOptions::default(),
+            )
+            .unwrap_err()
+            .to_string()
+        };
+        assert_eq!(
+            run(Some(&[1.0]), &AngleZero::AsGiven, 3),
+            "stride_weights has 1 values but there are 2 strides"
+        );
+        assert_eq!(
+            run(Some(&[1.0, 0.0]), &AngleZero::AsGiven, 3),
+            "stride_weights[1] = 0 must be positive and finite"
+        );
+        assert_eq!(
+            run(None, &AngleZero::Offsets(vec![0.0, f64::NAN]), 3),
+            "angle offset [1] = NaN rad must be finite"
+        );
+        assert_eq!(
+            run(None, &AngleZero::AsGiven, 11),
+            "stride 0: spring degree n = 11 is above the limit 10"
+        );
+        assert_eq!(
+            optimize_robust(
+                &[],
+                None,
+                RobustObjective::WorstCase,
+                &AngleZero::AsGiven,
+                3,
+                [1.0; 3],
+                SolveOptions::default()
+            )
+            .unwrap_err(),
+            RobustError::NoStrides
+        );
+    }
+
+    #[test]
+    fn price_of_robustness_on_moore_subject_7() {
+        // Printed for the docs: `cargo test -p ankle-core price_of_robustness -- --nocapture`.
+        let all = moore();
+        let g = subject(&all, 7);
+        let strides: Vec<Stride<'_>> = g.iter().map(|t| t.stride().unwrap()).collect();
+        for kind in [RobustObjective::WeightedSum, RobustObjective::WorstCase] {
+            let r = optimize_robust(
+                &strides,
+                None,
+                kind,
+                &AngleZero::HeelStrike,
+                3,
+                [1.0; 3],
+                SolveOptions::default(),
+            )
+            .unwrap();
+            for (t, s) in g.iter().zip(&r.strides) {
+                println!(
+                    "| {} | {} m/s | {:.4} | {:.4} | {:+.1} % |",
+                    kind.as_str(),
+                    t.speed_m_s,
+                    s.objective,
+                    s.own_optimum,
+                    100.0 * s.price_of_robustness
+                );
+                assert!(s.price_of_robustness >= -1e-6);
+            }
+        }
+    }
+}
