@@ -1,10 +1,12 @@
-//! Parallel-spring optimiser (Clarabel LP, Eq 8) at p = 50 and p = 1000 samples (n = 3,
-//! w = [1 1 1], Winter 1991 at 80 kg and 1 stride/s), cam synthesis, and the per-cycle spring torque.
-//! The Python counterpart (pyankle vs CVXPY + Clarabel on the same data) is
-//! `crates/pyankle/bench/bench_spring.py`.
+//! Parallel-spring optimiser (Clarabel LP, Eq 8; w = [1 1 1], Winter 1991 at 80 kg and
+//! 1 stride/s): the default solve at p = 50 and at p = 250/1000/4000 × n = 2/3/5, the full LP
+//! as written (the reference) at p = 1000, n = 3; the robust spring (worst case, n = 3) over
+//! 1…32 Moore 2015 strides; cam synthesis and the per-cycle spring torque. CVXPY + Clarabel side
+//! by side: `python3 benches/spring_vs_cvxpy.py`.
 use ankle_core::GaitCycle;
 use ankle_core::cam::{Cam, CamLimits, CurvatureForm, smallest_cam_constant};
-use ankle_core::spring::{ParallelSpring, Stride, optimize};
+use ankle_core::robust::{AngleZero, RobustObjective, optimize_robust, trials_from_csv};
+use ankle_core::spring::{ParallelSpring, SolveOptions, Stride, optimize, optimize_with};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
@@ -12,13 +14,61 @@ const K: [f64; 4] = [41.0, 301.0, 617.0, 439.0];
 
 fn bench(c: &mut Criterion) {
     let base = GaitCycle::winter1991().scaled_to(80.0, 1.0).expect("valid scaling");
-    for p in [50, 1000] {
+    let g = base.resampled(50).expect("valid resampling");
+    let s = Stride::from_gait(&g);
+    c.bench_function("spring_optimize_p50_n3", |b| {
+        b.iter(|| black_box(optimize(black_box(&s), 3, [1.0, 1.0, 1.0]).expect("solves")))
+    });
+    let mut group = c.benchmark_group("spring_optimize");
+    group.sample_size(10);
+    for p in [250, 1000, 4000] {
         let g = base.resampled(p).expect("valid resampling");
         let s = Stride::from_gait(&g);
-        c.bench_function(&format!("spring_optimize_p{p}_n3"), |b| {
-            b.iter(|| black_box(optimize(black_box(&s), 3, [1.0, 1.0, 1.0]).expect("solves")))
+        for n in [2, 3, 5] {
+            group.bench_function(format!("p{p}_n{n}"), |b| {
+                b.iter(|| black_box(optimize(black_box(&s), n, [1.0, 1.0, 1.0]).expect("solves")))
+            });
+        }
+        if p == 1000 {
+            group.bench_function("p1000_n3_full_lp_reference", |b| {
+                b.iter(|| {
+                    black_box(
+                        optimize_with(black_box(&s), 3, [1.0; 3], SolveOptions::REFERENCE)
+                            .expect("solves"),
+                    )
+                })
+            });
+        }
+    }
+    group.finish();
+    let csv = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../crates/pyankle/python/pyankle/data/moore2015_ankle_3speeds.csv"
+    ))
+    .expect("the Moore 2015 CSV is in the repository");
+    let trials = trials_from_csv(&csv).expect("valid CSV");
+    let strides: Vec<Stride<'_>> = trials.iter().map(|t| t.stride().expect("valid")).collect();
+    let mut group = c.benchmark_group("robust_spring_worst_case_n3");
+    group.sample_size(10);
+    for ns in [1, 2, 4, 8, 16, 32] {
+        group.bench_function(format!("strides{ns}"), |b| {
+            b.iter(|| {
+                black_box(
+                    optimize_robust(
+                        black_box(&strides[..ns]),
+                        None,
+                        RobustObjective::WorstCase,
+                        &AngleZero::HeelStrike,
+                        3,
+                        [1.0; 3],
+                        SolveOptions::default(),
+                    )
+                    .expect("solves"),
+                )
+            })
         });
     }
+    group.finish();
     let (lo, hi) = ((-22f64).to_radians(), 20f64.to_radians());
     let cam = Cam::new(&K, 817e3, 1.25e-5, 0.025, 0.0095, 0.00875).expect("Table 3 cam");
     c.bench_function("cam_check_2001", |b| {

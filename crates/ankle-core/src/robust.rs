@@ -45,9 +45,9 @@ use crate::spring::{
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum RobustObjective {
     /// `Σ_s λ_s J_s(k)`.
-    #[default]
     WeightedSum,
-    /// `max_s λ_s J_s(k)`.
+    /// `max_s λ_s J_s(k)` (the default).
+    #[default]
     WorstCase,
 }
 
@@ -57,6 +57,15 @@ impl RobustObjective {
         match self {
             Self::WeightedSum => "weighted_sum",
             Self::WorstCase => "worst_case",
+        }
+    }
+
+    /// The inverse of [`RobustObjective::as_str`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "weighted_sum" => Some(Self::WeightedSum),
+            "worst_case" => Some(Self::WorstCase),
+            _ => None,
         }
     }
 }

@@ -42,6 +42,34 @@
 //! [`OptimizeError`] variant. The reported [`SpringOptimum::objective`] is Eq 8 re-evaluated at
 //! the returned `k` (not the epigraph value).
 //!
+//! # Solving it fast: the working set
+//! The LP has `p` energy epigraphs but only `n + 1` real unknowns, and at the optimum few samples
+//! matter: only those where `P_a > 0` carry an energy term, only the samples at the peak power
+//! and the peak torque bind `t_P` and `t_T`. [`optimize`] (options [`SolveOptions::FAST`]) solves
+//! the same LP restricted to a *working set* of samples and grows it:
+//!
+//! 1. a coarse solve on a uniform skeleton (≤ 64 samples per stride, every epigraph);
+//! 2. the initial set from its spring: energy rows where `P_a > −0.1 max|P_a|`, power rows within
+//!    `0.1 max|P_a|` of the peak, torque rows within 10 % of the peak torque, plus the skeleton's
+//!    power and torque rows (cheap; they keep `k` bounded);
+//! 3. solve; every left-out sample with `P_a > 10⁻⁹ max|P_a|` (energy), `P_a` above the set's
+//!    peak, or `|T_a|` above the set's peak torque (10⁻⁹ relative) joins; repeat until none does
+//!    (at most 30 LPs, then the full LP).
+//!
+//! Exactness: dropping a sample's `max(P_a, 0)` term or its peak rows gives a relaxation whose
+//! objective is ≤ Eq 8's everywhere; at its optimum no left-out sample is violated, so Eq 8 equals
+//! the relaxation's value there, which is ≤ Eq 8's optimum: the spring is optimal (to the 10⁻⁹
+//! violation tolerance). The LPs use Clarabel without equilibration (the `u = θ/θ_s` columns are
+//! already O(1)) and without iterative refinement; one that does not end `Solved` is solved
+//! again with Clarabel's defaults. Strides of ≤ 128 samples in all skip the working set (one LP
+//! is already small). Clarabel's data updates (reusing the KKT's symbolic factorisation across
+//! calls) do not apply: the working set changes the LP's sparsity from one call to the next.
+//!
+//! What each step bought, one solve of Winter 1991 at 80 kg, p = 1000, n = 3, w = [1 1 1]
+//! (thread CPU time, best of 15, `python3 benches/spring_vs_cvxpy.py`, which also times CVXPY +
+//! Clarabel's whole `solve()` on the same data in the same run): see the table in
+//! `benches/spring_vs_cvxpy.md`.
+//!
 //! For `n ≥ 3`, and for any weights where a component has weight 0, the optimal `k` is weakly
 //! determined (a flat optimal face): the objective is unique, the coefficients and the unweighted
 //! components are whatever point of the face the interior-point method returns (near its

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 mod maccepa;
+mod robust;
 mod spring;
 
 #[derive(Debug, Parser)]
@@ -37,6 +38,9 @@ enum Command {
     SpringOptimize(spring::SpringOptimizeArgs),
     /// Check a cam (Table 3 defaults) and write its profile as CSV and/or DXF.
     CamProfile(spring::CamProfileArgs),
+    /// One parallel spring for several strides (worst case or weighted sum of Eq 8), per stride
+    /// its price of robustness.
+    RobustSpring(robust::RobustSpringArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -62,6 +66,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::MaccepaSearch(args) => maccepa::run(args),
         Command::SpringOptimize(a) => spring::spring_optimize(a),
         Command::CamProfile(a) => spring::cam_profile(a),
+        Command::RobustSpring(a) => robust::run(a),
     }
 }
 

@@ -14,6 +14,7 @@ mod util;
 mod maccepa;
 mod motor;
 
+mod robust;
 mod spring;
 
 mod knee;
@@ -29,6 +30,7 @@ fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     motor::register(m)?;
 
     spring::register(m)?;
+    robust::register(m)?;
 
     knee::register(m)?;
 

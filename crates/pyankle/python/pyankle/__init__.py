@@ -66,6 +66,9 @@ from ._pyankle import (
     table2_rows,
 )
 
+# --- robust parallel spring (several strides) ---
+from ._pyankle import RobustSpring, robust_parallel_spring
+
 # --- knee ---
 from ._pyankle import (
     EnergyTransfer,
@@ -109,9 +112,10 @@ from ._results import ResultRecord
 from .log import export_parquet
 
 _results.install(
-    [GaitCycle, MaccepaStride, DesignSearch, SpringOptimum, EnergyTransfer, MotorTrajectory, BenchAnalysis],
+    [GaitCycle, MaccepaStride, DesignSearch, SpringOptimum, EnergyTransfer, MotorTrajectory, BenchAnalysis, RobustSpring],
     GaitCycle,
 )
+RobustSpring.to_pandas = _results.robust_frame
 
 __all__ = [
     "DamagedChunk",
@@ -156,6 +160,9 @@ __all__ = [
     "smallest_cam_constant",
     "spring_metrics",
     "table2_rows",
+    # robust parallel spring
+    "RobustSpring",
+    "robust_parallel_spring",
     # knee
     "EnergyTransfer",
     "GaitStateMachine",

@@ -1,7 +1,7 @@
 """Type stubs for the native module (checked against the build by ``mypy.stubtest`` in the tests)."""
 
 from os import PathLike
-from typing import Any, Dict, Optional, Tuple, Union, final
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -403,6 +403,83 @@ class SpringOptimum:
     def active_power_w(self) -> _FloatArray:
         """Active power per sample, W; W/kg when the input gait is per kg (units follow the
         input torque: N·m/kg, W/kg, J/kg for an unscaled Winter gait)."""
+
+@final
+class RobustSpring:
+    """One parallel spring for several strides (Eq 8, worst case or weighted sum) and the report
+    of each stride. Units follow the strides' torque (N·m → W, J; N·m/kg → W/kg, J/kg); the
+    per-stride arrays are in stride order."""
+    def to_dict(self) -> Dict[str, Any]: ...
+    def to_pandas(self) -> Any:
+        """One row per stride (index: its label), the spring and scalars in ``df.attrs``."""
+    def __reduce__(self) -> Any: ...
+    @property
+    def coefficients(self) -> _FloatArray:
+        """The shared spring [k_0 … k_n], N·m/radⁱ, on the aligned angle θ − angle_offset_rad."""
+    @property
+    def degree(self) -> int: ...
+    @property
+    def weights(self) -> Tuple[float, float, float]: ...
+    @property
+    def objective_kind(self) -> str:
+        """"worst_case" or "weighted_sum"."""
+    @property
+    def objective(self) -> float:
+        """max_s λ_s J_s or Σ_s λ_s J_s at the shared spring."""
+    @property
+    def solver_objective(self) -> float: ...
+    @property
+    def status(self) -> str: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def lp_solves(self) -> int: ...
+    @property
+    def solve_time_s(self) -> float: ...
+    @property
+    def labels(self) -> List[str]: ...
+    @property
+    def stride_objective(self) -> _FloatArray:
+        """J_s with the shared spring, per stride."""
+    @property
+    def own_optimum(self) -> _FloatArray:
+        """J_s*, each stride's own optimum, per stride."""
+    @property
+    def price_of_robustness(self) -> _FloatArray:
+        """J_s / J_s* − 1, per stride."""
+    @property
+    def angle_offset_rad(self) -> _FloatArray:
+        """The offset subtracted from each stride's angles, rad."""
+    @property
+    def stride_weight(self) -> _FloatArray: ...
+    @property
+    def positive_energy(self) -> _FloatArray:
+        """E⁺ per stride, J (J/kg for per-kg strides)."""
+    @property
+    def negative_energy(self) -> _FloatArray:
+        """E⁻ per stride, J (≤ 0)."""
+    @property
+    def peak_positive_power(self) -> _FloatArray:
+        """Peak positive power per stride, W."""
+    @property
+    def peak_torque(self) -> _FloatArray:
+        """Peak |T_a| per stride, N·m."""
+    def own_coefficients(self, index: int) -> _FloatArray:
+        """Stride ``index``'s own optimal spring [k_0 … k_n], N·m/radⁱ."""
+
+def robust_parallel_spring(
+    strides: Sequence[Union[GaitCycle, Tuple[npt.ArrayLike, npt.ArrayLike, npt.ArrayLike, float], Dict[str, Any]]],
+    degree: int = 3,
+    weights: Tuple[float, float, float] = (1.0, 1.0, 1.0),
+    objective: str = "worst_case",
+    stride_weights: Optional[npt.ArrayLike] = None,
+    angle_zero: Union[str, npt.ArrayLike, None] = "heel_strike",
+) -> RobustSpring:
+    """One spring of degree ``degree`` for several strides: min max_s λ_s J_s ("worst_case") or
+    min Σ_s λ_s J_s ("weighted_sum"), J = w1 E⁺ + w2 P⁺ + w3 T_peak (Eq 8). Strides: GaitCycles
+    or (theta rad, theta_dot rad/s, torque N·m or N·m/kg, dt s) tuples or dicts. ``angle_zero``:
+    "heel_strike" (each stride relative to its heel-strike angle), "as_given", or one offset (rad)
+    per stride."""
 
 def spring_metrics(
     theta: npt.ArrayLike, theta_dot: npt.ArrayLike, torque: npt.ArrayLike, dt: float, coefficients: npt.ArrayLike

@@ -117,3 +117,27 @@ def install(classes: list, gait_cycle: type) -> None:
         cls.to_pandas = to_pandas
         if cls is not gait_cycle:
             cls.__reduce__ = _record_reduce
+
+
+# The per-stride columns of a RobustSpring, in table order.
+_ROBUST_COLUMNS = (
+    "stride_objective",
+    "own_optimum",
+    "price_of_robustness",
+    "angle_offset_rad",
+    "stride_weight",
+    "positive_energy",
+    "negative_energy",
+    "peak_positive_power",
+    "peak_torque",
+)
+
+
+def robust_frame(self: Any) -> Any:
+    """A RobustSpring as one row per stride (index: its label), the shared spring and the
+    scalars in ``df.attrs``; needs pandas."""
+    pd = _pandas()
+    d = self.to_dict()
+    df = pd.DataFrame({k: d[k] for k in _ROBUST_COLUMNS}, index=pd.Index(d["labels"], name="stride"))
+    df.attrs.update({k: v for k, v in d.items() if k not in _ROBUST_COLUMNS and k != "labels"})
+    return df
