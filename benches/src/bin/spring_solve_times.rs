@@ -6,7 +6,13 @@
 //! iterations k_0 … k_n`.
 //!
 //! `cargo run --release -p ankle-benches --bin spring_solve_times -- --out DIR [--repeats 15]`
+//!
+//! With `--robust`: instead, the robust spring (worst case, w = [1 1 1], heel-strike zero) over the
+//! first 1, 2, 4, 8, 16, 32 Moore 2015 strides (100 samples each) at degrees 2, 3, 5: one line
+//! `strides degree best_ms best_cpu_ms objective lp_solves` per case (the time includes each
+//! stride's own optimum for the price of robustness).
 use ankle_core::GaitCycle;
+use ankle_core::robust::{AngleZero, RobustObjective, optimize_robust, trials_from_csv};
 use ankle_core::spring::{SolveOptions, Stride, optimize_with};
 use std::io::Write;
 use std::time::Instant;
@@ -32,6 +38,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(s) => s.split(',').map(str::parse).collect::<Result<_, _>>()?,
         None => vec![3],
     };
+    if args.iter().any(|a| a == "--robust") {
+        return robust(repeats);
+    }
     let base = GaitCycle::winter1991().scaled_to(80.0, 1.0)?;
     let w = [1.0, 1.0, 1.0];
     for &p in &sizes {
@@ -90,6 +99,38 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     k.join("\t")
                 );
             }
+        }
+    }
+    Ok(())
+}
+
+fn robust(repeats: usize) -> Result<(), Box<dyn std::error::Error>> {
+    let csv = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../crates/pyankle/python/pyankle/data/moore2015_ankle_3speeds.csv"
+    ))?;
+    let trials = trials_from_csv(&csv)?;
+    let strides = trials.iter().map(|t| t.stride()).collect::<Result<Vec<_>, _>>()?;
+    for n in [2, 3, 5] {
+        for ns in [1, 2, 4, 8, 16, 32] {
+            let (mut best, mut best_cpu, mut last) = (f64::MAX, f64::MAX, None);
+            for _ in 0..repeats {
+                let (t0, c0) = (Instant::now(), cpu_s());
+                let r = optimize_robust(
+                    &strides[..ns],
+                    None,
+                    RobustObjective::WorstCase,
+                    &AngleZero::HeelStrike,
+                    n,
+                    [1.0; 3],
+                    SolveOptions::default(),
+                )?;
+                best = best.min(t0.elapsed().as_secs_f64() * 1e3);
+                best_cpu = best_cpu.min((cpu_s() - c0) * 1e3);
+                last = Some(r);
+            }
+            let r = last.expect("repeats ≥ 1");
+            println!("{ns}\t{n}\t{best:.3}\t{best_cpu:.3}\t{:.9}\t{}", r.objective, r.lp_solves);
         }
     }
     Ok(())

@@ -20,11 +20,21 @@
 //! One polynomial in θ means one zero of θ for every stride. Data sets put it in different places
 //! (Winter: foot perpendicular to the shank; Moore et al. 2015: a marker-based neutral, not a
 //! standing calibration, which differs between subjects by several degrees). [`AngleZero`] chooses:
-//! * [`AngleZero::HeelStrike`] (the default): each stride's angle is taken relative to its own
+//! * [`AngleZero::HeelStrike`] (the default, when nothing says which strides share a zero): each
+//!   stride's angle is taken relative to its own
 //!   angle at heel strike (sample 0: the crate's gait phase 0 is heel strike), `θ' = θ − θ_s[0]`.
 //!   The spring is then a function of the angle travelled since heel strike; the prosthesis has
 //!   to place its cam's zero at the heel-strike angle, which is where a cam fitted to a user is
 //!   set anyway. This is the choice for strides of different subjects or data sets.
+//! * [`AngleZero::HeelStrikeByGroup`]: one offset per group (subject), the mean of the group's
+//!   heel-strike angles: different subjects are aligned, one subject's speeds keep their relative
+//!   angles. The heel-strike angle moves with speed (Moore subject 7: 1.8°, 2.4°, 6.5° at 0.8,
+//!   1.2, 1.6 m/s), so aligning each speed of one person on its own shifts the spring's angle
+//!   between speeds that the device would see in one frame: on subject 7 (n = 3, w = [1 1 1],
+//!   worst case, per kg) per-stride alignment gives 1.442 with prices +156 %, +123 %, +11 %; one
+//!   zero for the subject gives 1.297 = the 1.6 m/s stride's own optimum, prices +46 %, +38 %,
+//!   0 %. **This is the choice for several subjects at several speeds** (`ankle-design
+//!   robust-spring` uses it by subject id).
 //! * [`AngleZero::AsGiven`]: the angles as they are — right when every stride shares one
 //!   calibrated zero (one prosthesis, one user, several speeds).
 //! * [`AngleZero::Offsets`]: offsets the caller chose (e.g. one per subject), subtracted.
@@ -78,6 +88,9 @@ pub enum AngleZero {
     HeelStrike,
     /// The angles as given.
     AsGiven,
+    /// One offset per group (e.g. per subject: `groups[s]` is stride s's group): the mean of the
+    /// group's heel-strike angles, so the strides of one subject keep their relative zero.
+    HeelStrikeByGroup(Vec<usize>),
     /// These offsets (rad), one per stride, subtracted from its angles.
     Offsets(Vec<f64>),
 }
@@ -94,8 +107,8 @@ pub enum RobustError {
     /// A stride weight is not positive and finite.
     #[error("stride_weights[{index}] = {value} must be positive and finite")]
     BadStrideWeight { index: usize, value: f64 },
-    /// The angle offsets are not one per stride.
-    #[error("angle offsets have {got} values but there are {expected} strides")]
+    /// The angle offsets (or groups) are not one per stride.
+    #[error("angle offsets (or groups) have {got} values but there are {expected} strides")]
     OffsetsLength { got: usize, expected: usize },
     /// An angle offset is not finite.
     #[error("angle offset [{index}] = {value} rad must be finite")]
@@ -190,6 +203,21 @@ pub fn optimize_robust(
     let offsets: Vec<f64> = match zero {
         AngleZero::HeelStrike => strides.iter().map(|s| s.theta_rad()[0]).collect(),
         AngleZero::AsGiven => vec![0.0; ns],
+        AngleZero::HeelStrikeByGroup(g) => {
+            if g.len() != ns {
+                return Err(RobustError::OffsetsLength { got: g.len(), expected: ns });
+            }
+            g.iter()
+                .map(|&gi| {
+                    let (sum, n) = strides
+                        .iter()
+                        .zip(g)
+                        .filter(|(_, gj)| **gj == gi)
+                        .fold((0.0, 0usize), |(a, n), (s, _)| (a + s.theta_rad()[0], n + 1));
+                    sum / n as f64
+                })
+                .collect()
+        }
         AngleZero::Offsets(o) => {
             if o.len() != ns {
                 return Err(RobustError::OffsetsLength { got: o.len(), expected: ns });
@@ -592,6 +620,33 @@ mod tests {
             hs.strides[0].angle_offset_rad,
             all.iter().find(|t| t.subject_id == 8).unwrap().theta_rad[0]
         );
+    }
+
+    #[test]
+    fn one_zero_per_subject_keeps_a_subjects_speeds_in_one_frame() {
+        let all = moore();
+        let g = subject(&all, 7);
+        let strides: Vec<Stride<'_>> = g.iter().map(|t| t.stride().unwrap()).collect();
+        let run = |z: AngleZero| {
+            optimize_robust(
+                &strides,
+                None,
+                RobustObjective::WorstCase,
+                &z,
+                3,
+                [1.0; 3],
+                SolveOptions::default(),
+            )
+            .unwrap()
+        };
+        let by = run(AngleZero::HeelStrikeByGroup(vec![7, 7, 7]));
+        let mean = g.iter().map(|t| t.theta_rad[0]).sum::<f64>() / 3.0;
+        assert!(by.strides.iter().all(|s| (s.angle_offset_rad - mean).abs() < 1e-15));
+        // One shared offset is a shift of every stride: the optimum equals the unshifted one.
+        let given = run(AngleZero::AsGiven);
+        assert!(close(by.objective, given.objective), "{} vs {}", by.objective, given.objective);
+        let per = run(AngleZero::HeelStrike);
+        assert!(by.objective < per.objective, "{} vs {}", by.objective, per.objective);
     }
 
     #[test]

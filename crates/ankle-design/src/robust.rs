@@ -27,9 +27,10 @@ pub struct RobustSpringArgs {
     /// `worst_case` or `weighted_sum`.
     #[arg(long, default_value = "worst_case")]
     objective: String,
-    /// Use the angles as given instead of aligning each stride's heel-strike angle to 0.
-    #[arg(long)]
-    angles_as_given: bool,
+    /// Angle zero: `subject` (each subject's mean heel-strike angle, the default), `stride`
+    /// (each stride's own heel-strike angle) or `none` (as given).
+    #[arg(long, default_value = "subject")]
+    align: String,
 }
 
 /// Runs `robust-spring`: prints the shared spring and one row per stride (per kg).
@@ -56,7 +57,14 @@ pub fn run(a: RobustSpringArgs) -> anyhow::Result<()> {
         );
     }
     let strides = trials.iter().map(|t| t.stride()).collect::<Result<Vec<Stride<'_>>, _>>()?;
-    let zero = if a.angles_as_given { AngleZero::AsGiven } else { AngleZero::HeelStrike };
+    let zero = match a.align.as_str() {
+        "subject" => {
+            AngleZero::HeelStrikeByGroup(trials.iter().map(|t| t.subject_id as usize).collect())
+        }
+        "stride" => AngleZero::HeelStrike,
+        "none" => AngleZero::AsGiven,
+        other => bail!("--align {other:?}: must be subject, stride or none"),
+    };
     let r = optimize_robust(&strides, None, kind, &zero, a.degree, w, SolveOptions::default())?;
     println!(
         "{} over {} strides, degree {}, w = {w:?}: objective {:.6} (per kg), k/M = {:?} N·m/(kg·radⁱ)",
