@@ -65,10 +65,27 @@
 //! is already small). Clarabel's data updates (reusing the KKT's symbolic factorisation across
 //! calls) do not apply: the working set changes the LP's sparsity from one call to the next.
 //!
-//! What each step bought, one solve of Winter 1991 at 80 kg, p = 1000, n = 3, w = [1 1 1]
-//! (thread CPU time, best of 15, `python3 benches/spring_vs_cvxpy.py`, which also times CVXPY +
-//! Clarabel's whole `solve()` on the same data in the same run): see the table in
-//! `benches/spring_vs_cvxpy.md`.
+//! What each step bought: one solve of Winter 1991 at 80 kg, 1 stride/s, w = [1 1 1], best CPU
+//! time of 15 fresh solves, measured by `python3 benches/spring_vs_cvxpy.py` beside CVXPY 1.9.3 +
+//! Clarabel's whole `solve()` (fresh `cp.Problem` each call, canonicalisation included) in the
+//! same run; every row reaches CVXPY's Eq 8 objective to ≤ 2e-10 relative. CPU time, because the
+//! 2-core machine was shared (load average 14): the best *wall* times of the same run give 4.0×
+//! for the default at p = 1000, n = 3 (17.2 ms against 68.4 ms), with both sides disturbed.
+//!
+//! | p, n | CVXPY + Clarabel | full LP, Clarabel defaults (before) | full LP, lean settings | working set, defaults | working set + lean (default) |
+//! |---|---|---|---|---|---|
+//! | 250, 3  | 13.5 ms | 4.50 ms (3.0×) | 2.39 ms (5.7×) | 3.11 ms (4.4×) | 1.69 ms (8.0×) |
+//! | 1000, 2 | 42.8 ms | 21.2 ms (2.0×) | 12.5 ms (3.4×) | 15.2 ms (2.8×) | 8.42 ms (5.1×) |
+//! | 1000, 3 | 46.3 ms | 23.4 ms (2.0×) | 12.2 ms (3.8×) | 9.81 ms (4.7×) | **5.16 ms (9.0×)** |
+//! | 1000, 5 | 62.4 ms | 40.3 ms (1.5×) | 20.9 ms (3.0×) | 35.5 ms (1.8×) | 15.7 ms (4.0×) |
+//! | 4000, 3 | 193 ms  | 126 ms (1.5×)  | 66.5 ms (2.9×) | 45.6 ms (4.2×) | 23.3 ms (8.3×) |
+//! | 4000, 5 | 303 ms  | 260 ms (1.2×)  | 117 ms (2.6×)  | 149 ms (2.0×)  | 77.1 ms (3.9×) |
+//!
+//! So: the lean settings halve each LP (iterative refinement was about half of Clarabel's time
+//! on this LP); the working set cuts the rows from 5p + 1 to ≈ 2p (the energy set stays near
+//! 0.8 p: at the optimum most samples sit at or above `P_a = 0`; the power and torque sets drop
+//! to ~10 % of p) and pays one coarse solve and one or two re-solves. At n = 5 the set needs a
+//! third LP and the gain is smaller (4.0× at p = 1000, below the 5× goal).
 //!
 //! For `n ≥ 3`, and for any weights where a component has weight 0, the optimal `k` is weakly
 //! determined (a flat optimal face): the objective is unique, the coefficients and the unweighted
