@@ -43,3 +43,23 @@ fn a_bad_mass_fails_naming_the_field_and_the_limit() {
     assert!(err.contains("ankle-design: ") && err.contains("mass_kg = -3"), "{err}");
     assert!(err.contains("(0, 500] kg"), "{err}");
 }
+
+#[test]
+fn robust_spring_over_one_subjects_speeds_prints_a_row_per_speed() {
+    let data = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../pyankle/python/pyankle/data/moore2015_ankle_3speeds.csv"
+    );
+    let (ok, out, err) = ankle_design(&["robust-spring", "--data", data, "--subjects", "7"]);
+    assert!(ok, "{err}");
+    let rows: Vec<Vec<&str>> = out.lines().skip(2).map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 3, "{out}");
+    // One zero per subject: the three offsets are equal; every price is ≥ 0; the worst case is
+    // the largest per-speed objective.
+    assert!(rows.iter().all(|r| r[3] == rows[0][3]), "{out}");
+    assert!(rows.iter().all(|r| r[6].parse::<f64>().unwrap() >= -1e-3), "{out}");
+    let worst = rows.iter().map(|r| r[4].parse::<f64>().unwrap()).fold(0.0, f64::max);
+    assert!(out.lines().next().unwrap().contains(&format!("objective {worst:.6}")), "{out}");
+    let (ok, _, err) = ankle_design(&["robust-spring", "--data", data, "--align", "mean"]);
+    assert!(!ok && err.contains("--align \"mean\""), "{err}");
+}
