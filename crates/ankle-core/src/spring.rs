@@ -986,6 +986,31 @@ mod tests {
         }
     }
 
+    #[test]
+    fn the_lean_settings_stay_exact_on_a_flat_energy_only_face() {
+        // pyankle's synthetic stride (tests/test_spring.py), energy only, n = 5: without any
+        // iterative refinement the lean solve ended 1.3e-6 above CVXPY/HiGHS's 9.4520243.
+        let p = 240;
+        let (mut th, mut thd, mut tq) = (vec![], vec![], vec![]);
+        for i in 0..p {
+            let ph = std::f64::consts::TAU * i as f64 / p as f64;
+            let x = 0.25 * ph.sin() + 0.05 * (2.0 * ph + 1.0).sin();
+            th.push(x);
+            thd.push(
+                0.25 * std::f64::consts::TAU * ph.cos()
+                    + 0.05 * 2.0 * std::f64::consts::TAU * (2.0 * ph + 1.0).cos(),
+            );
+            tq.push(
+                -(5.0 + 90.0 * x + 250.0 * x * x - 400.0 * x * x * x) + 12.0 * ph.cos()
+                    - 6.0 * (3.0 * ph).sin(),
+            );
+        }
+        let s = Stride::new(&th, &thd, &tq, 1.0 / p as f64).unwrap();
+        let reference = split_form_objective_tol(&s, 5, [1.0, 0.0, 0.0], 1e-11);
+        let fast = optimize_with(&s, 5, [1.0, 0.0, 0.0], SolveOptions::FAST).unwrap().objective;
+        assert!((fast - reference).abs() <= 1e-7 * reference, "{fast} vs {reference}");
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
         #[test]

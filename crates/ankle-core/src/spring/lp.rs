@@ -24,9 +24,10 @@ pub struct SolveOptions {
     /// no left-out sample is violated (exact; see the module docs). `false`: every sample in
     /// every epigraph.
     pub working_set: bool,
-    /// Clarabel without equilibration and iterative refinement (the columns are already O(1)
-    /// by the θ/θ_s scaling); an LP that does not end `Solved` is solved again with Clarabel's
-    /// defaults. `false`: Clarabel's defaults throughout.
+    /// Clarabel without equilibration (the columns are already O(1) by the θ/θ_s scaling) and
+    /// with one iterative-refinement step per KKT solve instead of up to ten; an LP that does
+    /// not end `Solved` is solved again with Clarabel's defaults. `false`: Clarabel's defaults
+    /// throughout.
     pub lean_settings: bool,
 }
 
@@ -110,11 +111,16 @@ pub(crate) struct LpSolution {
     pub solve_time_s: f64,
 }
 
+/// Iterative-refinement steps per KKT solve in the lean settings (Clarabel's default: up to 10).
+/// None at all loses accuracy on flat optimal faces (energy only, n = 5: 1.3e-6 above the
+/// optimum); one step keeps the objective within 1e-9 of the reference there.
+const LEAN_REFINEMENT_STEPS: u32 = 1;
+
 fn settings(lean: bool) -> Result<DefaultSettings<f64>, OptimizeError> {
     DefaultSettingsBuilder::default()
         .verbose(false)
         .equilibrate_enable(!lean)
-        .iterative_refinement_enable(!lean)
+        .iterative_refinement_max_iter(if lean { LEAN_REFINEMENT_STEPS } else { 10 })
         .build()
         .map_err(|e| OptimizeError::Setup { message: e.to_string() })
 }
