@@ -69,23 +69,25 @@
 //! time of 15 fresh solves, measured by `python3 benches/spring_vs_cvxpy.py` beside CVXPY 1.9.3 +
 //! Clarabel's whole `solve()` (fresh `cp.Problem` each call, canonicalisation included) in the
 //! same run; every row reaches CVXPY's Eq 8 objective to ≤ 2e-10 relative. CPU time, because the
-//! 2-core machine was shared (load average 14): the best *wall* times of the same run give 4.0×
-//! for the default at p = 1000, n = 3 (17.2 ms against 68.4 ms), with both sides disturbed.
+//! 2-core machine was shared (load average ≈ 14): the best *wall* times of the same run are
+//! noisier (p = 1000, n = 3: 40.8 ms against 121 ms, 3.0×).
 //!
 //! | p, n | CVXPY + Clarabel | full LP, Clarabel defaults (before) | full LP, lean settings | working set, defaults | working set + lean (default) |
 //! |---|---|---|---|---|---|
-//! | 250, 3  | 13.5 ms | 4.50 ms (3.0×) | 2.39 ms (5.7×) | 3.11 ms (4.4×) | 1.69 ms (8.0×) |
-//! | 1000, 2 | 42.8 ms | 21.2 ms (2.0×) | 12.5 ms (3.4×) | 15.2 ms (2.8×) | 8.42 ms (5.1×) |
-//! | 1000, 3 | 46.3 ms | 23.4 ms (2.0×) | 12.2 ms (3.8×) | 9.81 ms (4.7×) | **5.16 ms (9.0×)** |
-//! | 1000, 5 | 62.4 ms | 40.3 ms (1.5×) | 20.9 ms (3.0×) | 35.5 ms (1.8×) | 15.7 ms (4.0×) |
-//! | 4000, 3 | 193 ms  | 126 ms (1.5×)  | 66.5 ms (2.9×) | 45.6 ms (4.2×) | 23.3 ms (8.3×) |
-//! | 4000, 5 | 303 ms  | 260 ms (1.2×)  | 117 ms (2.6×)  | 149 ms (2.0×)  | 77.1 ms (3.9×) |
+//! | 250, 3  | 13.4 ms | 4.71 ms (2.8×) | 3.90 ms (3.4×) | 3.13 ms (4.3×) | 2.74 ms (4.9×) |
+//! | 1000, 2 | 42.7 ms | 21.3 ms (2.0×) | 20.4 ms (2.1×) | 15.2 ms (2.8×) | 13.3 ms (3.2×) |
+//! | 1000, 3 | 46.6 ms | 24.4 ms (1.9×) | 20.0 ms (2.3×) | 10.1 ms (4.6×) | **8.37 ms (5.6×)** |
+//! | 1000, 5 | 65.4 ms | 41.1 ms (1.6×) | 33.5 ms (2.0×) | 35.7 ms (1.8×) | 24.2 ms (2.7×) |
+//! | 4000, 3 | 184 ms  | 125 ms (1.5×)  | 104 ms (1.8×)  | 45.8 ms (4.0×) | 38.6 ms (4.8×) |
+//! | 4000, 5 | 278 ms  | 254 ms (1.1×)  | 179 ms (1.6×)  | 149 ms (1.9×)  | 120 ms (2.3×)  |
 //!
-//! So: the lean settings halve each LP (iterative refinement was about half of Clarabel's time
-//! on this LP); the working set cuts the rows from 5p + 1 to ≈ 2p (the energy set stays near
-//! 0.8 p: at the optimum most samples sit at or above `P_a = 0`; the power and torque sets drop
-//! to ~10 % of p) and pays one coarse solve and one or two re-solves. At n = 5 the set needs a
-//! third LP and the gain is smaller (4.0× at p = 1000, below the 5× goal).
+//! So: the working set is the main gain (rows from 5p + 1 to ≈ 2p: the energy set stays near
+//! 0.8 p, since at the optimum most samples sit at or above `P_a = 0`, while the power and torque
+//! sets drop to ~10 % of p), paid for by one coarse solve and one or two re-solves; the lean
+//! settings add 10–30 %. With no iterative refinement at all the LPs were twice as fast again
+//! (p = 1000, n = 3: 5.2 ms, 9×) but one flat energy-only face (n = 5) ended 1.3e-6 above the
+//! optimum, so one refinement step stays. The ≥ 5× goal against CVXPY is met at n = 3
+//! (p = 1000: 5.6×), not at n = 2 (3.2×) or n = 5 (2.7×, where the set needs a third LP).
 //!
 //! For `n ≥ 3`, and for any weights where a component has weight 0, the optimal `k` is weakly
 //! determined (a flat optimal face): the objective is unique, the coefficients and the unweighted
