@@ -47,6 +47,25 @@
 //! optimiser on the same aligned stride) and the price `J_s(k_robust)/J_s* − 1` (≥ 0 up to the
 //! solver tolerance).
 
+//!
+//! # Cost
+//! Worst case, w = [1 1 1], heel-strike zero, the first S Moore strides (100 samples each), best
+//! CPU time of 5 (`cargo run --release -p ankle-benches --bin spring_solve_times -- --robust`;
+//! shared 2-core machine), including the S single-stride solves of the report:
+//!
+//! | S | n = 2 | n = 3 | n = 5 |
+//! |---|---|---|---|
+//! | 1  | 3.8 ms | 3.0 ms | 4.6 ms |
+//! | 2  | 11.7 ms | 6.5 ms | 15.3 ms |
+//! | 4  | 16.6 ms | 18.1 ms | 26.8 ms |
+//! | 8  | 34.5 ms | 28.9 ms | 55.6 ms |
+//! | 16 | 73.4 ms | 94.8 ms | 105 ms |
+//! | 32 | 144 ms | 184 ms | 249 ms |
+//!
+//! Roughly linear in S (the working set keeps each stride's share of the LP near 2 × 100 rows).
+//! The price of robustness is large across subjects: over all 32 trials (n = 3) the worst case
+//! is 4.33 (per kg) against own optima of 0.25–3.74, i.e. +16 % to +870 % per stride.
+
 use crate::spring::{
     self, Aggregate, OptimizeError, ParallelSpring, SolveOptions, SpringMetrics, Stride,
 };
