@@ -74,7 +74,8 @@ def main() -> None:
         cp.Problem(cp.Minimize(obj)).solve(solver="CLARABEL")
         return k.value / scale ** np.arange(n + 1)
 
-    out = tempfile.mkdtemp(prefix="spring-vs-cvxpy-")
+    tmp = tempfile.TemporaryDirectory(prefix="spring-vs-cvxpy-")
+    out = tmp.name
     cmd = [
         "cargo", "run", "--quiet", "--release", "-p", "ankle-benches", "--bin", "spring_solve_times", "--",
         "--out", out, "--repeats", str(args.repeats), "--sizes", args.sizes, "--degrees", args.degrees,
@@ -112,6 +113,7 @@ def main() -> None:
                 f"{cw / m['best_ms']:.2f} | {cc / m['cpu_ms']:.2f} | {o:.10f} | {(o - ref) / abs(ref):+.1e} |"
             )
         sys.stdout.flush()
+    tmp.cleanup()
 
 
 if __name__ == "__main__":
