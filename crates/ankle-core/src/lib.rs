@@ -31,6 +31,7 @@
 //! * [`motor`]: a DC motor behind a gearbox, the drives Flynn et al. compare, and their Fig. 6
 //!   sizing on the commanded stride ([`motor::fig6`]).
 //! * [`spring`]: the optimal parallel spring (Realmuto et al. §3, Clarabel LP) and its metrics.
+//! * [`robust`]: one parallel spring for several strides (weighted sum or worst case of Eq 8).
 //! * [`cam`]: cam synthesis for that spring: follower law, pressure angle, curvature, DXF.
 //! * [`codesign`]: the parallel spring, MACCEPA, energy transfer and drive chosen together
 //!   (convex spring LP inside a grid + pattern search), Pareto front of peak power and energy.
@@ -63,6 +64,9 @@ pub mod cam;
 /// Co-design of the parallel spring, the MACCEPA, energy transfer and the drive: grid + pattern
 /// search around the convex spring LP, Pareto front of peak power and energy.
 pub mod codesign;
+/// One parallel spring for several strides (speeds, subjects): weighted-sum and worst-case Eq 8,
+/// angle-zero alignment, the price of robustness.
+pub mod robust;
 pub mod spring;
 
 pub use gait::{GaitCycle, GaitError, GaitSample, Work};

@@ -42,6 +42,53 @@
 //! [`OptimizeError`] variant. The reported [`SpringOptimum::objective`] is Eq 8 re-evaluated at
 //! the returned `k` (not the epigraph value).
 //!
+//! # Solving it fast: the working set
+//! The LP has `p` energy epigraphs but only `n + 1` real unknowns, and at the optimum few samples
+//! matter: only those where `P_a > 0` carry an energy term, only the samples at the peak power
+//! and the peak torque bind `t_P` and `t_T`. [`optimize`] (options [`SolveOptions::FAST`]) solves
+//! the same LP restricted to a *working set* of samples and grows it:
+//!
+//! 1. a coarse solve on a uniform skeleton (≤ 64 samples per stride, every epigraph);
+//! 2. the initial set from its spring: energy rows where `P_a > −0.1 max|P_a|`, power rows within
+//!    `0.1 max|P_a|` of the peak, torque rows within 10 % of the peak torque, plus the skeleton's
+//!    power and torque rows (cheap; they keep `k` bounded);
+//! 3. solve; every left-out sample with `P_a > 10⁻⁹ max|P_a|` (energy), `P_a` above the set's
+//!    peak, or `|T_a|` above the set's peak torque (10⁻⁹ relative) joins; repeat until none does
+//!    (at most 30 LPs, then the full LP).
+//!
+//! Exactness: dropping a sample's `max(P_a, 0)` term or its peak rows gives a relaxation whose
+//! objective is ≤ Eq 8's everywhere; at its optimum no left-out sample is violated, so Eq 8 equals
+//! the relaxation's value there, which is ≤ Eq 8's optimum: the spring is optimal (to the 10⁻⁹
+//! violation tolerance). The LPs use Clarabel without equilibration (the `u = θ/θ_s` columns are
+//! already O(1)) and without iterative refinement; one that does not end `Solved` is solved
+//! again with Clarabel's defaults. Strides of ≤ 128 samples in all skip the working set (one LP
+//! is already small). Clarabel's data updates (reusing the KKT's symbolic factorisation across
+//! calls) do not apply: the working set changes the LP's sparsity from one call to the next.
+//!
+//! What each step bought: one solve of Winter 1991 at 80 kg, 1 stride/s, w = [1 1 1], best CPU
+//! time of 15 fresh solves, measured by `python3 benches/spring_vs_cvxpy.py` beside CVXPY 1.9.3 +
+//! Clarabel's whole `solve()` (fresh `cp.Problem` each call, canonicalisation included) in the
+//! same run; every row reaches CVXPY's Eq 8 objective to ≤ 2e-10 relative. CPU time, because the
+//! 2-core machine was shared (load average ≈ 14): the best *wall* times of the same run are
+//! noisier (p = 1000, n = 3: 40.8 ms against 121 ms, 3.0×).
+//!
+//! | p, n | CVXPY + Clarabel | full LP, Clarabel defaults (before) | full LP, lean settings | working set, defaults | working set + lean (default) |
+//! |---|---|---|---|---|---|
+//! | 250, 3  | 13.4 ms | 4.71 ms (2.8×) | 3.90 ms (3.4×) | 3.13 ms (4.3×) | 2.74 ms (4.9×) |
+//! | 1000, 2 | 42.7 ms | 21.3 ms (2.0×) | 20.4 ms (2.1×) | 15.2 ms (2.8×) | 13.3 ms (3.2×) |
+//! | 1000, 3 | 46.6 ms | 24.4 ms (1.9×) | 20.0 ms (2.3×) | 10.1 ms (4.6×) | **8.37 ms (5.6×)** |
+//! | 1000, 5 | 65.4 ms | 41.1 ms (1.6×) | 33.5 ms (2.0×) | 35.7 ms (1.8×) | 24.2 ms (2.7×) |
+//! | 4000, 3 | 184 ms  | 125 ms (1.5×)  | 104 ms (1.8×)  | 45.8 ms (4.0×) | 38.6 ms (4.8×) |
+//! | 4000, 5 | 278 ms  | 254 ms (1.1×)  | 179 ms (1.6×)  | 149 ms (1.9×)  | 120 ms (2.3×)  |
+//!
+//! So: the working set is the main gain (rows from 5p + 1 to ≈ 2p: the energy set stays near
+//! 0.8 p, since at the optimum most samples sit at or above `P_a = 0`, while the power and torque
+//! sets drop to ~10 % of p), paid for by one coarse solve and one or two re-solves; the lean
+//! settings add 10–30 %. With no iterative refinement at all the LPs were twice as fast again
+//! (p = 1000, n = 3: 5.2 ms, 9×) but one flat energy-only face (n = 5) ended 1.3e-6 above the
+//! optimum, so one refinement step stays. The ≥ 5× goal against CVXPY is met at n = 3
+//! (p = 1000: 5.6×), not at n = 2 (3.2×) or n = 5 (2.7×, where the set needs a third LP).
+//!
 //! For `n ≥ 3`, and for any weights where a component has weight 0, the optimal `k` is weakly
 //! determined (a flat optimal face): the objective is unique, the coefficients and the unweighted
 //! components are whatever point of the face the interior-point method returns (near its
@@ -74,10 +121,9 @@
 //! so both floors sit well above the paper's PEA₃ figures. These are what the data give; the method is not tuned
 //! to the paper's numbers.
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
+mod lp;
+pub use lp::SolveOptions;
+pub(crate) use lp::{Aggregate, solve as solve_lp};
 
 /// Highest polynomial degree the optimiser and [`ParallelSpring`] accept.
 pub const MAX_DEGREE: usize = 10;
@@ -457,142 +503,53 @@ fn check_weights(w: [f64; 3]) -> Result<(), OptimizeError> {
     Ok(())
 }
 
-/// Solves Eq 8 for a degree-`degree` spring with weights `w = [w1 w2 w3]` (see the module docs).
+/// Solves Eq 8 for a degree-`degree` spring with weights `w = [w1 w2 w3]` (see the module docs),
+/// by the working-set method with lean settings ([`SolveOptions::FAST`]).
 pub fn optimize(
     stride: &Stride<'_>,
     degree: usize,
     weights: [f64; 3],
 ) -> Result<SpringOptimum, OptimizeError> {
+    optimize_with(stride, degree, weights, SolveOptions::default())
+}
+
+/// The checks shared by every optimiser: degree, weights, and enough samples for the degree.
+pub(crate) fn check_problem(
+    stride: &Stride<'_>,
+    degree: usize,
+    weights: [f64; 3],
+) -> Result<(), OptimizeError> {
     if degree > MAX_DEGREE {
         return Err(OptimizeError::DegreeTooHigh { degree });
     }
     check_weights(weights)?;
-    let p = stride.len();
-    let nk = degree + 1;
+    let (p, nk) = (stride.len(), degree + 1);
     if p < nk {
         return Err(OptimizeError::TooFewSamplesForDegree { degree, got: p, min: nk });
     }
-    let [w1, w2, w3] = weights;
-    let theta_s = stride.theta.iter().fold(0.0_f64, |a, &t| a.max(t.abs()));
-    let theta_s = if theta_s > 0.0 { theta_s } else { 1.0 };
+    Ok(())
+}
 
-    // Variable layout: [k'(nk) | e(p) if w1 | t_P if w2 | t_T if w3].
-    let e0 = nk;
-    let ne = if w1 > 0.0 { p } else { 0 };
-    let tp_col = e0 + ne;
-    let np = usize::from(w2 > 0.0);
-    let tt_col = tp_col + np;
-    let nt = usize::from(w3 > 0.0);
-    let nvar = tt_col + nt;
-
-    let mut q = vec![0.0; nvar];
-    q[e0..e0 + ne].iter_mut().for_each(|v| *v = w1 * stride.dt);
-    if np == 1 {
-        q[tp_col] = w2;
-    }
-    if nt == 1 {
-        q[tt_col] = w3;
-    }
-
-    let mut rows = Vec::new();
-    let mut cols = Vec::new();
-    let mut vals = Vec::new();
-    let mut b = Vec::new();
-    let mut m = 0usize;
-    let push_poly = |rows: &mut Vec<usize>,
-                     cols: &mut Vec<usize>,
-                     vals: &mut Vec<f64>,
-                     row: usize,
-                     i: usize,
-                     scale: f64| {
-        let u = stride.theta[i] / theta_s;
-        let mut pw = 1.0;
-        for j in 0..nk {
-            let v = scale * pw;
-            if v != 0.0 {
-                rows.push(row);
-                cols.push(j);
-                vals.push(v);
-            }
-            pw *= u;
-        }
-    };
-    for i in 0..p {
-        let (td, w) = (stride.torque[i], stride.theta_dot[i]);
-        if ne > 0 {
-            push_poly(&mut rows, &mut cols, &mut vals, m, i, w);
-            rows.push(m);
-            cols.push(e0 + i);
-            vals.push(-1.0);
-            b.push(-td * w);
-            m += 1;
-            rows.push(m);
-            cols.push(e0 + i);
-            vals.push(-1.0);
-            b.push(0.0);
-            m += 1;
-        }
-        if np == 1 {
-            push_poly(&mut rows, &mut cols, &mut vals, m, i, w);
-            rows.push(m);
-            cols.push(tp_col);
-            vals.push(-1.0);
-            b.push(-td * w);
-            m += 1;
-        }
-        if nt == 1 {
-            for sign in [1.0, -1.0] {
-                push_poly(&mut rows, &mut cols, &mut vals, m, i, sign);
-                rows.push(m);
-                cols.push(tt_col);
-                vals.push(-1.0);
-                b.push(-sign * td);
-                m += 1;
-            }
-        }
-    }
-    if np == 1 {
-        rows.push(m);
-        cols.push(tp_col);
-        vals.push(-1.0);
-        b.push(0.0);
-        m += 1;
-    }
-
-    let a = CscMatrix::new_from_triplets(m, nvar, rows, cols, vals);
-    let pm = CscMatrix::<f64>::zeros((nvar, nvar));
-    let cones = [SupportedConeT::NonnegativeConeT(m)];
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .build()
-        .map_err(|e| OptimizeError::Setup { message: e.to_string() })?;
-    let mut solver = DefaultSolver::new(&pm, &q, &a, &b, &cones, settings)
-        .map_err(|e| OptimizeError::Setup { message: e.to_string() })?;
-    solver.solve();
-    let sol = &solver.solution;
-    let iterations = sol.iterations;
-    let name = || format!("{:?}", sol.status);
-    let status = match sol.status {
-        SolverStatus::Solved => SolveStatus::Solved,
-        SolverStatus::AlmostSolved => SolveStatus::AlmostSolved,
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            return Err(OptimizeError::Infeasible { status: name(), iterations });
-        }
-        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-            return Err(OptimizeError::Unbounded { status: name(), iterations });
-        }
-        _ => return Err(OptimizeError::Failed { status: name(), iterations }),
-    };
-    let mut k = [0.0; MAX_DEGREE + 1];
-    let mut scale = 1.0;
-    for (kj, xj) in k.iter_mut().zip(&sol.x[..nk]) {
-        *kj = xj / scale;
-        scale *= theta_s;
-    }
-    if k[..nk].iter().any(|v| !v.is_finite()) {
-        return Err(OptimizeError::Failed { status: "non-finite solution".into(), iterations });
-    }
-    let spring = ParallelSpring { k, len: nk };
+/// [`optimize`] with the solve chosen ([`SolveOptions::REFERENCE`]: the LP as written above,
+/// every sample in every epigraph, Clarabel's defaults; [`SolveOptions::FAST`], the default: the
+/// working set and lean settings, the same optimum). `iterations` and `solve_time_s` are summed
+/// over the LPs solved.
+pub fn optimize_with(
+    stride: &Stride<'_>,
+    degree: usize,
+    weights: [f64; 3],
+    options: SolveOptions,
+) -> Result<SpringOptimum, OptimizeError> {
+    check_problem(stride, degree, weights)?;
+    let sol = lp::solve(
+        std::slice::from_ref(stride),
+        &[1.0],
+        lp::Aggregate::Sum,
+        degree,
+        weights,
+        options,
+    )?;
+    let spring = ParallelSpring { k: sol.k, len: degree + 1 };
     let metrics = metrics(stride, &spring);
     let objective = metrics.objective(weights);
     Ok(SpringOptimum {
@@ -600,10 +557,10 @@ pub fn optimize(
         metrics,
         weights,
         objective,
-        solver_objective: sol.obj_val,
-        status,
-        iterations,
-        solve_time_s: sol.solve_time,
+        solver_objective: sol.solver_objective,
+        status: sol.status,
+        iterations: sol.iterations,
+        solve_time_s: sol.solve_time_s,
     })
 }
 
@@ -927,6 +884,11 @@ mod tests {
     /// Eq 8 in a second standard form: the power split `P_a = p⁺ − p⁻` with `p± ≥ 0` as equality
     /// rows in a zero cone (Eqs 11–12), raw monomials (no scaling), every epigraph always present.
     fn split_form_objective(s: &Stride<'_>, n: usize, w: [f64; 3]) -> f64 {
+        split_form_objective_tol(s, n, w, 1e-8)
+    }
+
+    /// [`split_form_objective`] with Clarabel's gap and feasibility tolerances set to `tol`.
+    fn split_form_objective_tol(s: &Stride<'_>, n: usize, w: [f64; 3], tol: f64) -> f64 {
         use clarabel::algebra::CscMatrix;
         use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT};
         let p = s.len();
@@ -981,7 +943,13 @@ mod tests {
         let a = CscMatrix::new_from_triplets(row, nvar, r, c, v);
         let cones =
             [SupportedConeT::ZeroConeT(nzero), SupportedConeT::NonnegativeConeT(row - nzero)];
-        let settings = DefaultSettingsBuilder::default().verbose(false).build().unwrap();
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .tol_gap_abs(tol)
+            .tol_gap_rel(tol)
+            .tol_feas(tol)
+            .build()
+            .unwrap();
         let pz = CscMatrix::<f64>::zeros((nvar, nvar));
         let mut solver = DefaultSolver::new(&pz, &q, &a, &b, &cones, settings).unwrap();
         solver.solve();
@@ -1006,6 +974,59 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_working_set_reaches_the_full_lps_objective() {
+        let g = winter80().resampled(1000).unwrap();
+        let (th, w, tq, dt) = synthetic(600);
+        let syn = Stride::new(&th, &w, &tq, dt).unwrap();
+        for s in [Stride::from_gait(&g), syn] {
+            for n in [0, 1, 3, 5] {
+                for wt in [
+                    [1.0, 1.0, 1.0],
+                    [0.0, 0.0, 1.0],
+                    [1.0, 0.0, 0.0],
+                    [0.0, 1.0, 0.0],
+                    [2.0, 0.3, 0.7],
+                ] {
+                    // The reference: the split form (every sample, another standard form) at
+                    // tolerance 1e-11. The full LP at Clarabel's default 1e-8 can be 1e-6 above
+                    // it on a flat optimal face (n = 5, torque only: 43.120219 vs 43.120164).
+                    let fast = optimize_with(&s, n, wt, SolveOptions::FAST).unwrap().objective;
+                    let full = split_form_objective_tol(&s, n, wt, 1e-11);
+                    assert!(
+                        (fast - full).abs() <= 1e-6 * (1.0 + full.abs()),
+                        "n = {n}, w = {wt:?}: {fast} vs {full}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_lean_settings_stay_exact_on_a_flat_energy_only_face() {
+        // pyankle's synthetic stride (tests/test_spring.py), energy only, n = 5: without any
+        // iterative refinement the lean solve ended 1.3e-6 above CVXPY/HiGHS's 9.4520243.
+        let p = 240;
+        let (mut th, mut thd, mut tq) = (vec![], vec![], vec![]);
+        for i in 0..p {
+            let ph = std::f64::consts::TAU * i as f64 / p as f64;
+            let x = 0.25 * ph.sin() + 0.05 * (2.0 * ph + 1.0).sin();
+            th.push(x);
+            thd.push(
+                0.25 * std::f64::consts::TAU * ph.cos()
+                    + 0.05 * 2.0 * std::f64::consts::TAU * (2.0 * ph + 1.0).cos(),
+            );
+            tq.push(
+                -(5.0 + 90.0 * x + 250.0 * x * x - 400.0 * x * x * x) + 12.0 * ph.cos()
+                    - 6.0 * (3.0 * ph).sin(),
+            );
+        }
+        let s = Stride::new(&th, &thd, &tq, 1.0 / p as f64).unwrap();
+        let reference = split_form_objective_tol(&s, 5, [1.0, 0.0, 0.0], 1e-11);
+        let fast = optimize_with(&s, 5, [1.0, 0.0, 0.0], SolveOptions::FAST).unwrap().objective;
+        assert!((fast - reference).abs() <= 1e-7 * reference, "{fast} vs {reference}");
     }
 
     proptest! {

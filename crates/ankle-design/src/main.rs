@@ -10,6 +10,7 @@ use std::process::ExitCode;
 
 mod codesign;
 mod maccepa;
+mod robust;
 mod spring;
 
 #[derive(Debug, Parser)]
@@ -42,6 +43,9 @@ enum Command {
     /// Co-design the parallel spring, MACCEPA, energy transfer and drive; Pareto front and the
     /// chosen design (spring, cam profile, MACCEPA settings, drive, per-stride table) in --out.
     Codesign(codesign::CodesignArgs),
+    /// One parallel spring for several strides (worst case or weighted sum of Eq 8), per stride
+    /// its price of robustness.
+    RobustSpring(robust::RobustSpringArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -68,6 +72,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::SpringOptimize(a) => spring::spring_optimize(a),
         Command::CamProfile(a) => spring::cam_profile(a),
         Command::Codesign(a) => codesign::run(a),
+        Command::RobustSpring(a) => robust::run(a),
     }
 }
 

@@ -15,6 +15,7 @@ mod util;
 mod maccepa;
 mod motor;
 
+mod robust;
 mod spring;
 
 mod codesign;
@@ -32,6 +33,7 @@ fn _pyankle(m: &Bound<'_, PyModule>) -> PyResult<()> {
     motor::register(m)?;
 
     spring::register(m)?;
+    robust::register(m)?;
 
     codesign::register(m)?;
 

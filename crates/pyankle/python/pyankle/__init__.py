@@ -68,6 +68,8 @@ from ._pyankle import (
 
 # --- co-design: parallel spring, MACCEPA, energy transfer, drive ---
 from ._pyankle import CodesignResult, codesign
+# --- robust parallel spring (several strides) ---
+from ._pyankle import RobustSpring, robust_parallel_spring
 
 # --- knee ---
 from ._pyankle import (
@@ -125,9 +127,11 @@ _results.install(
         BenchAnalysis,
         SpringMetrics,
         CodesignResult,
+        RobustSpring,
     ],
     GaitCycle,
 )
+RobustSpring.to_pandas = _results.robust_frame
 
 __all__ = [
     "DamagedChunk",
@@ -175,6 +179,9 @@ __all__ = [
     # co-design
     "CodesignResult",
     "codesign",
+    # robust parallel spring
+    "RobustSpring",
+    "robust_parallel_spring",
     # knee
     "EnergyTransfer",
     "GaitStateMachine",

@@ -155,3 +155,27 @@ def install(classes: list, gait_cycle: type) -> None:
         if "to_dict" not in vars(cls):
             cls.to_dict = to_dict
         cls.to_pandas = to_pandas
+
+
+# The per-stride columns of a RobustSpring, in table order.
+_ROBUST_COLUMNS = (
+    "stride_objective",
+    "own_optimum",
+    "price_of_robustness",
+    "angle_offset_rad",
+    "stride_weight",
+    "positive_energy_j",
+    "negative_energy_j",
+    "peak_positive_power_w",
+    "peak_torque_nm",
+)
+
+
+def robust_frame(self: Any) -> Any:
+    """A RobustSpring as one row per stride (index: its label), the shared spring and the
+    scalars in ``df.attrs``; needs pandas."""
+    pd = _pandas()
+    d = self.to_dict()
+    df = pd.DataFrame({k: d[k] for k in _ROBUST_COLUMNS}, index=pd.Index(d["labels"], name="stride"))
+    df.attrs.update({k: v for k, v in d.items() if k not in _ROBUST_COLUMNS and k != "labels"})
+    return df
