@@ -14,7 +14,8 @@
 //!    `stride_max_s` without a heel strike the user has stopped: phase 0 (heel-strike torque ≈ 0).
 //!    From the sound leg's heel strike (≈ half a stride) the phase runs from its learned phase
 //!    at this stride's own rate ([`PhaseEstimator::phase`]), so the push-off is timed by the
-//!    stride in progress.
+//!    stride in progress; the correction this makes is blended in with the position loop's time
+//!    constant `1/k_p`, so the set-point does not jump.
 //! 4. **desired torque**: `τ_d = s · f · τ_ref(φ_g)` with `τ_ref` the reference gait scaled to the
 //!    user's mass (N·m), `f` the configured fraction, `s = s_fade · r` the torque scale: the fade
 //!    factor `s_fade` (1, or falling to 0 after SIGTERM) times the **ramp-in** `r` (below). The actuator supplies `τ_a = τ_d − τ_ET − τ_p`, where `τ_ET` is the ET
@@ -104,6 +105,10 @@ pub struct PhaseEstimator {
     sound_hs_s: Option<f64>,
     /// The learned phase of the sound heel strike `φ̂_s`.
     sound_phase: Option<f64>,
+    /// The re-anchoring's correction `Δ = φ_mean(t_s') − φ̂_s` at the sound heel strike.
+    sound_offset: f64,
+    /// The time constant `τ_b` the correction `Δ` decays with, s (0: applied in one step).
+    blend_s: f64,
 }
 
 impl PhaseEstimator {
@@ -118,7 +123,23 @@ impl PhaseEstimator {
             strikes: 0,
             sound_hs_s: None,
             sound_phase: None,
+            sound_offset: 0.0,
+            blend_s: 0.0,
         }
+    }
+    /// The same, with the re-anchoring at the sound heel strike blended in with time constant
+    /// `blend_s` (s; 0 or not finite: in one step), see [`Self::phase`].
+    pub fn with_blend_s(mut self, blend_s: f64) -> Self {
+        self.set_blend_s(blend_s);
+        self
+    }
+    /// Sets the blend time constant `τ_b`, s (0, negative or not finite: no blend).
+    pub fn set_blend_s(&mut self, blend_s: f64) {
+        self.blend_s = if blend_s.is_finite() && blend_s > 0.0 { blend_s } else { 0.0 };
+    }
+    /// The blend time constant `τ_b`, s.
+    pub fn blend_s(&self) -> f64 {
+        self.blend_s
     }
     /// A prosthesis heel strike at `t_s`.
     pub fn heel_strike(&mut self, t_s: f64) {
@@ -147,8 +168,17 @@ impl PhaseEstimator {
     }
     /// The sound leg's heel strike at `t_s` (the first in the stride counts).
     pub fn sound_heel_strike(&mut self, t_s: f64) {
-        if self.last_hs_s.is_some_and(|hs| t_s > hs) && self.sound_hs_s.is_none() {
+        if let Some(hs) = self.last_hs_s
+            && t_s > hs
+            && self.sound_hs_s.is_none()
+        {
             self.sound_hs_s = Some(t_s);
+            // The phase the mean rate reports at this instant, less the learned one: what the
+            // re-anchoring corrects (both within the phase's range).
+            self.sound_offset = match self.sound_phase {
+                Some(ps) => ((t_s - hs) / self.stride_s).clamp(0.0, LATE_STRIDE_PHASE) - ps,
+                None => 0.0,
+            };
         }
     }
     /// Phase in [0, 1) at `t_s`, or `None` before the first heel strike or after a stop.
@@ -158,6 +188,16 @@ impl PhaseEstimator {
     /// stride), `φ = φ̂_s + (t − t_s')/T_c` with this stride's own rate
     /// `T_c = (t_s' − t_hs)/φ̂_s` (within `[min_s, max_s]`): the push-off that follows is timed
     /// by this stride, not by the earlier strides' mean.
+    ///
+    /// The re-anchoring is blended in: the correction `Δ = (t_s' − t_hs)/T̂ − φ̂_s` (the phase
+    /// the mean rate reports at the sound heel strike less the learned one) decays as
+    /// `φ = φ̂_s + (t − t_s')/T_c + Δ · exp(−(t − t_s')/τ_b)`, continuous at `t_s'`. `τ_b` is the
+    /// position loop's closed-loop time constant `1/k_p` ([`Controller`] sets it from
+    /// `pid.kp_per_s`, live): the moment-arm loop closes a set-point error with that time
+    /// constant, so a correction spread over it is one the loop follows, where a step would
+    /// put the whole jump of the set-point (`dφ*/dφ · Δ`) into the velocity feed-forward and the
+    /// proportional term in one cycle. `Δ` is a few hundredths of a stride; with `k_p` = 40/s
+    /// (25 ms) the blend is done (`e^{-3}`) within 75 ms, 7.5 % of a 1 s stride.
     pub fn phase(&self, t_s: f64) -> Option<f64> {
         let hs = self.last_hs_s?;
         let dt = t_s - hs;
@@ -167,7 +207,12 @@ impl PhaseEstimator {
         let ph = match (self.sound_hs_s, self.sound_phase) {
             (Some(ts), Some(ps)) if t_s >= ts => {
                 let tc = ((ts - hs) / ps).clamp(self.min_s, self.max_s);
-                ps + (t_s - ts) / tc
+                let blend = if self.blend_s > 0.0 {
+                    self.sound_offset * (-(t_s - ts) / self.blend_s).exp()
+                } else {
+                    0.0
+                };
+                ps + (t_s - ts) / tc + blend
             }
             _ => dt / self.stride_s,
         };
@@ -525,7 +570,8 @@ impl Controller {
                 u.stride_min_s,
                 u.stride_max_s,
                 u.stride_adapt_gain,
-            ),
+            )
+            .with_blend_s(1.0 / cfg.pid.kp_per_s),
             pid: PositionPid::new(cfg),
             safety: Supervisor::new(cfg),
             seq: 0,
@@ -570,7 +616,10 @@ impl Controller {
             T::CopThresholdMm => g.cop_threshold_m = mm_to_m(value),
             T::EtReleaseKneeDeg => g.et_release_knee_rad = deg_to_rad(value),
             T::DropoutGraceMs => g.dropout_grace_s = ms_to_s(value),
-            T::PidKp => self.pid.kp = value,
+            T::PidKp => {
+                self.pid.kp = value;
+                self.phase.set_blend_s(1.0 / value);
+            }
             T::PidKi => self.pid.ki = value,
             T::PidKd => self.pid.kd = value,
             T::TorqueFraction => self.p.torque_fraction = value,
@@ -1042,6 +1091,39 @@ mod tests {
         assert!((p.sound_phase().unwrap() - 0.5).abs() < 1e-12);
         // A stride without a sound heel strike: the mean rate throughout.
         assert!((p.phase(2.1 + 0.7).unwrap() - 0.7 / 1.05).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_sound_heel_strike_correction_decays_with_the_blend_time_constant() {
+        // τ_b = 25 ms (k_p = 40/s). A 1 s stride with its sound heel strike at 0.5 s: φ̂_s = 0.5.
+        let mut p = PhaseEstimator::new(1.0, 0.6, 2.5, 0.5).with_blend_s(0.025);
+        p.heel_strike(0.0);
+        p.sound_heel_strike(0.5);
+        p.heel_strike(1.0);
+        // The next sound heel strike at 1.55 s: the mean rate says 0.55, the learned phase 0.5,
+        // Δ = 0.05; T_c = 0.55 / 0.5 = 1.1 s.
+        p.sound_heel_strike(1.55);
+        // Continuous at the sound heel strike: the phase the mean rate gave just before it.
+        assert!((p.phase(1.55).unwrap() - 0.55).abs() < 1e-12);
+        assert!((p.phase(1.55 - 1e-3).unwrap() - 0.549).abs() < 1e-12);
+        // One time constant later: 0.5 + 0.025/1.1 + 0.05/e.
+        let want = 0.5 + 0.025 / 1.1 + 0.05 * (-1.0f64).exp();
+        assert!((p.phase(1.575).unwrap() - want).abs() < 1e-12);
+        // 0.33 s later (13 τ_b) the correction is below 1e-7: this stride's own rate.
+        assert!((p.phase(1.88).unwrap() - (0.5 + 0.33 / 1.1)).abs() < 1e-7);
+        // Without a blend (τ_b = 0) the same stride steps to 0.5 at once.
+        let mut q = PhaseEstimator::new(1.0, 0.6, 2.5, 0.5).with_blend_s(0.0);
+        q.heel_strike(0.0);
+        q.sound_heel_strike(0.5);
+        q.heel_strike(1.0);
+        q.sound_heel_strike(1.55);
+        assert!((q.phase(1.55).unwrap() - 0.5).abs() < 1e-12);
+        // The controller's blend is 1/k_p from `[pid]`, and follows `pid.kp_per_s` live.
+        let cfg = Config::default_config();
+        let mut c = Controller::new(&cfg).unwrap();
+        assert!((c.phase.blend_s() - 1.0 / cfg.pid.kp_per_s).abs() < 1e-15);
+        c.apply_tunable(crate::tunables::Tunable::PidKp, 20.0).unwrap();
+        assert_eq!(c.phase.blend_s(), 0.05);
     }
 
     fn close(a: f64, b: f64) -> bool {
