@@ -1,14 +1,16 @@
 //! The controller replayed over walks recorded by the real processes (`tests/fixtures/`), with
 //! the configuration stored in each file.
 //!
-//! * The fixtures recorded at `917cd64` (protocol version 2) must reproduce the recorded commands
+//! * The fixtures recorded at `0eead21` (protocol version 2) must reproduce the recorded commands
 //!   bit for bit: a structural change to the daemon that alters what the motor is told fails
-//!   here. They replace the `7211d1d` recordings, on purpose: the controller now hands the ET
-//!   cable's torque over to the actuator across a commanded release (`controller::EtRelease`)
-//!   and re-anchors the gait phase at the sound leg's heel strike (`PhaseEstimator::phase`);
-//!   replayed by the new controller the `7211d1d` files differ from cycle 2073 (default) and
-//!   2068 (EC-4pole 14:1), the first ET release of the first walked stride, in the moment-arm
-//!   set-point and the motor velocity, and nowhere before it.
+//!   here. They replace the `917cd64` recordings, on purpose: the gait phase's re-anchoring at
+//!   the sound leg's heel strike is now blended in with the position loop's time constant
+//!   instead of applied in one step (`PhaseEstimator::phase`); replayed by the new controller
+//!   the `917cd64` files differ from cycle 2877 (default) and 2937 (EC-4pole 14:1), the sound
+//!   heel strike of the second walked stride (the first with a learned sound-heel-strike
+//!   phase), in the moment-arm set-point, the motor velocity and the `LIMITED` bit, and nowhere
+//!   before it. (The `917cd64` files had replaced the `7211d1d` ones when the ET cable's torque
+//!   began to be handed over across a commanded release and the phase to be re-anchored.)
 //! * The fixtures recorded at `0eb8d07` (protocol version 1: 616-byte sensor frames, no epoch),
 //!   before the rooms refactor, are the old-version test: they must still read and replay to the
 //!   end. Their commands were bit-exact through every structural change; they stopped being so,
@@ -37,15 +39,15 @@ fn replayed(name: &str, min_cycles: usize) -> ReplayReport {
 }
 
 #[test]
-fn the_default_walk_recorded_at_917cd64_replays_bit_for_bit() {
-    let rep = replayed("walk-917cd64-default.mcap", 3436);
+fn the_default_walk_recorded_at_0eead21_replays_bit_for_bit() {
+    let rep = replayed("walk-0eead21-default.mcap", 3510);
     assert!(rep.bit_exact(), "{}", rep.text());
     assert_eq!(rep.recorded_version, 2);
 }
 
 #[test]
-fn the_ec4pole30_14_walk_recorded_at_917cd64_replays_bit_for_bit() {
-    let rep = replayed("walk-917cd64-ec4pole30_14.mcap", 3491);
+fn the_ec4pole30_14_walk_recorded_at_0eead21_replays_bit_for_bit() {
+    let rep = replayed("walk-0eead21-ec4pole30_14.mcap", 3490);
     assert!(rep.bit_exact(), "{}", rep.text());
     assert_eq!(rep.recorded_version, 2);
 }
