@@ -40,6 +40,32 @@
 //! 8. **safety** ([`crate::safety::Supervisor::latch`]): latched faults replace the command by the
 //!    safe state (motor held, locks safe).
 //!
+//! # PID gains: one set for every motor choice
+//! The position loop commands a joint-side velocity `φ̇_cmd` and sends `N φ̇_cmd` to the drive's
+//! velocity loop, which turns the motor at `ω ≈ N φ̇_cmd` with its own bandwidth `ω_v`
+//! (`sim.velocity_loop_hz`, 40 Hz: the EPOS's, not the motor's), so the moment arm moves at
+//! `ω / N = φ̇_cmd`. The gear ratio cancels, and the reflected inertia `J N²` and the spring's
+//! stiffness are the velocity loop's load, not the position loop's plant: while the drive holds
+//! its velocity loop (current and voltage unsaturated) the position loop sees
+//! `L(s) = k_p e^{−sT} / (s (1 + s/ω_v))` for every motor, with `T` the one-period pipeline
+//! (1 ms). Its crossover is ≈ `k_p` and its phase margin `90° − atan(k_p/ω_v) − k_p T`:
+//! 78.7° at `k_p` = 40/s (the integral, `k_i` = 100/s², takes 3.6° more), ω_v/k_p = 6.3 (the
+//! cascade's usual 1/5–1/10 separation); 48° at 160/s,
+//! where the encoder quantum times `k_p` and the rate limit start to show. The feed-forward
+//! carries the set-point's motion, the loop only its error, so tracking is flat in `k_p` near
+//! the default. Where the drive saturates (the RE 30 86:1, speed-limited in every stride) no gain
+//! helps: the velocity the stride asks is beyond the motor. A bound from the drive's mechanical
+//! resonance (`k_p` 5–10/s for the RE 30) would matter on hardware with that resonance; the
+//! simulator has none, and there it only adds lag. So one default set, live-tunable as `pid.*`.
+//! Measured (`ankled walk --strides 10 --motor M --config F`, F = `[pid] kp_per_s = K`, release,
+//! sensor trigger; actuator RMS / peak, ankle at the true phase RMS / peak, % of peak torque):
+//!
+//! | `k_p`, 1/s | ec4pole30_14 | re30_86 (voltage-clipped cycles) |
+//! |---|---|---|
+//! | 10 | 2.9 / 8.2, 4.2 / 20.3 | 10.1 / 23.8, 10.6 / 31.1 (1216) |
+//! | 40 (default) | 1.9 / 8.5, 3.1 / 18.3 | 8.1 / 18.4, 8.7 / 30.3 (1618) |
+//! | 160 | 4.5 / 74.7, 6.1 / 74.7 (27 clipped, 860 rate-limited) | 7.2 / 18.5, 7.8 / 30.8 (2020) |
+//!
 //! # Torque ramp-in
 //! After the start and after a fault clears (every cycle in STARTING or SAFE restarts it), the
 //! ramp factor is `r = min(1, (k + φ_g) / N)` in the `k`-th prosthesis stride since then (`k = 0`
@@ -197,7 +223,10 @@ impl PhaseEstimator {
     /// constant, so a correction spread over it is one the loop follows, where a step would
     /// put the whole jump of the set-point (`dφ*/dφ · Δ`) into the velocity feed-forward and the
     /// proportional term in one cycle. `Δ` is a few hundredths of a stride; with `k_p` = 40/s
-    /// (25 ms) the blend is done (`e^{-3}`) within 75 ms, 7.5 % of a 1 s stride.
+    /// (25 ms) the blend is done (`e^{-3}`) within 75 ms, 7.5 % of a 1 s stride. (Measured on
+    /// the EC-4pole walk, `tests/tracking.rs`: the actuator's and the ankle's tracking and the
+    /// power ratios move by < 0.5 % of peak torque against the step; the peak mechanical power
+    /// is not set by this correction.)
     pub fn phase(&self, t_s: f64) -> Option<f64> {
         let hs = self.last_hs_s?;
         let dt = t_s - hs;

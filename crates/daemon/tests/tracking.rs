@@ -11,8 +11,14 @@
 //!
 //! | motor | actuator RMS / peak | ankle RMS / peak | work, peak power, electrical vs ideal |
 //! |---|---|---|---|
-//! | ec4pole30_14 | 1.9 % / 8.2 % | 3.0 % / 18.4 % | 1.03×, 1.36×, 0.87× |
-//! | re30_86 | 8.1 % / 17.9 % | 8.6 % / 30.3 % | 0.92×, 0.56×, 0.03× (ideal beyond the drive) |
+//! | ec4pole30_14 | 1.9 % / 8.6 % | 3.0 % / 18.3 % | 1.04×, 1.36×, 0.87× |
+//! | re30_86 | 8.1 % / 18.5 % | 8.7 % / 30.3 % | 0.92×, 0.56×, 0.03× (ideal beyond the drive) |
+//!
+//! With the sound-heel-strike correction in one step (before it was blended in with `1/k_p`)
+//! the EC-4pole's were 1.9 % / 8.2 %, 3.0 % / 18.4 %, 1.03×, 1.36×, 0.87×. The peak power is
+//! that of 3 of the 20 strides (6, 13, 18: 248, 221, 241 W at φ ≈ 0.47–0.48; the others'
+//! stride peaks are 162–208 W against the ideal's 182 W), and it is 248 W whatever the blend's
+//! time constant (0, 25, 50 and 100 ms measured): the phase correction is not its cause.
 
 use ankled::cli::{Override, load_config};
 use ankled::walk::{PHASE_BINS, WalkSummary, record_in_process, score};
@@ -24,11 +30,11 @@ fn walk(motor: &str, strides: u64) -> WalkSummary {
 }
 
 /// Goals (EC-4pole 30 14:1, 20 strides): actuator tracking RMS ≤ 5 % and peak ≤ 15 %: reached
-/// (1.9 %, 8.2 %). Ankle torque vs the reference at the true phase RMS ≤ 6 % and peak ≤ 20 %:
-/// reached (3.0 %, 18.4 %; the peak is at the ET release, half the cable's torque either side
+/// (1.9 %, 8.6 %). Ankle torque vs the reference at the true phase RMS ≤ 6 % and peak ≤ 20 %:
+/// reached (3.0 %, 18.3 %; the peak is at the ET release, half the cable's torque either side
 /// of it, `controller::EtRelease`). Work at the moment arm ≤ 1.3× the ideal: reached (1.03×);
-/// peak mechanical power ≤ 1.3×: **not reached**, 1.36× (the lever's hand-over at the ET
-/// release); electrical energy ≤ 1.3× the motor model's prediction: reached (0.87×).
+/// peak mechanical power ≤ 1.3×: **not reached**, 1.36× (3 of 20 strides at φ ≈ 0.48, module
+/// docs; not the phase correction at the sound heel strike); electrical energy ≤ 1.3× the motor model's prediction: reached (0.87×).
 #[test]
 fn the_ec4pole30_14_tracks_the_actuator_torque_within_the_goals() {
     let s = walk("ec4pole30_14", 20);
@@ -51,7 +57,7 @@ fn the_ec4pole30_14_tracks_the_actuator_torque_within_the_goals() {
 /// The as-built RE 30 86:1 (Flynn reports it undersized): the supply voltage clips the motor
 /// (its speed limit at the current drawn) in every scored stride, the velocity command sits at
 /// its limit for ≈ 2/3 of the cycles, and the tracking goals are not reached (actuator 8.1 % /
-/// 17.9 %, ankle 8.6 % / 30.3 %). The ideal stride asks the motor model for 7.5× its speed
+/// 18.5 %, ankle 8.7 % / 30.3 %). The ideal stride asks the motor model for 7.5× its speed
 /// limit and ≈ 13× its RMS current: the drive cannot deliver the stride within its limits.
 #[test]
 fn the_re30_86_is_speed_limited_in_every_stride_as_flynn_reports() {
