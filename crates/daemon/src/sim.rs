@@ -32,6 +32,10 @@
 //!   fresh command ends it at once (the daemon's SAFE mode commands velocity 0 and the safe
 //!   locks itself). A command of another protocol version is ignored and flagged
 //!   (`COMMAND_REJECTED`). Run in simulated time, so the in-process loop is deterministic.
+//!   The deadline counts the periods the driver was there to take a command: the physics steps
+//!   `run_process` runs to catch up after the driver's *own* stall ([`Simulator::catch_up_step`])
+//!   do not count, since no daemon could have delivered a command into them (a VM stall of the
+//!   simulator is not the daemon dying).
 //! * **Epoch**: `run_process` stamps its CLOCK_MONOTONIC start time into every frame's `epoch`
 //!   (different after each restart); [`Simulator::new`] starts at epoch 1.
 //! * **Trigger** (`loop.trigger = "sensor"`): at its tick the driver samples, publishes the frame,
@@ -468,6 +472,15 @@ impl Simulator {
         contact
     }
 
+    /// One physics step run to catch up after the driver's own stall: as [`Self::step`], but it
+    /// does not count towards the command deadline (module docs).
+    pub fn catch_up_step(&mut self, t_ns: u64) -> SimOutput {
+        if let Some(c) = self.cmd_step.as_mut() {
+            *c += 1;
+        }
+        self.step(t_ns)
+    }
+
     /// One cycle at monotonic time `t_ns`.
     pub fn step(&mut self, t_ns: u64) -> SimOutput {
         let dt = self.dt;
@@ -723,7 +736,7 @@ pub fn run_process(cfg: &Config, opts: &SimOptions) -> anyhow::Result<u64> {
             sim.command(&cmd);
         }
         for _ in 0..missed {
-            sim.step(now);
+            sim.catch_up_step(now);
         }
         let SimOutput { mut sensor, mut truth } = sim.step(now);
         sample_times[(sensor.seq % SAMPLE_TIME_RING as u64) as usize] = now;
@@ -890,6 +903,27 @@ mod tests {
             MotorPlant::new(MotorChoice::Re30_86.drive(), 25.0, 2.0 * std::f64::consts::PI * 50.0);
         p.step(1e-3, 500.0, 1e4);
         assert!((p.current_a - 25.0).abs() < 1e-12, "{}", p.current_a);
+    }
+
+    #[test]
+    fn the_drivers_own_catch_up_steps_do_not_count_towards_the_command_deadline() {
+        // Deadline 50 ms at 1 kHz: 50 steps. A driver that stalled 60 ms and catches up runs 60
+        // steps with no chance of a command: not a timeout. 60 steps it was there for: one.
+        let cfg = Config::default_config();
+        let cmd = CommandFrame { seq: 1, ..CommandFrame::default() };
+        let mut sim = Simulator::new(&cfg).unwrap();
+        sim.command(&cmd);
+        let mut t = 0;
+        for _ in 0..60 {
+            t += 1_000_000;
+            sim.catch_up_step(t);
+        }
+        assert!(!sim.timed_out(), "the driver's own stall");
+        for k in 1..=60 {
+            t += 1_000_000;
+            sim.step(t);
+            assert_eq!(sim.timed_out(), k > 50, "step {k} after the catch-up");
+        }
     }
 
     #[test]
