@@ -192,10 +192,6 @@ impl PowerComparison {
 /// (`ankle_core::maccepa::DEFAULT_STRIDE_SAMPLES` = 2000 agrees with 5000 to 0.2 %).
 pub const IDEAL_STRIDE_SAMPLES: usize = 1000;
 
-/// The ET release in the ideal stride ends where the mean passive share falls by less than this
-/// per bin, N·m (well below the ≈ 10 N·m per bin of the release step).
-pub const RELEASE_SETTLED_NM: f64 = 0.5;
-
 /// The scored run.
 #[derive(Debug, Clone, Default)]
 pub struct WalkSummary {
@@ -457,8 +453,13 @@ fn power_comparison(
 
 /// The ideal stride of a scoring window ([`power_comparison`]): ankle-core's stride analysis
 /// on the window's mean stride ([`IDEAL_STRIDE_SAMPLES`] bins of true phase; `None` if a bin is
-/// empty), the ET cable's release ramped over the pawl's latency as knee-core's stride analysis
-/// has it, and the motor model on it.
+/// empty), and the motor model on it. Only what the controller cannot influence enters: the
+/// ankle angle θ and the reference torque, which the simulator prescribes at the true phase,
+/// and the ET cable's share from [`ideal_et_share`] (knee-core's stride analysis of the
+/// walker's gait with the configured cable, lock latency and state-machine settings), never the
+/// walked cable torque, whose lock edges the controller commands (a late or missing lock, or a
+/// safe episode, would otherwise move the ideal). So the ideal depends on the gait, the
+/// pretension, the ET setting and the drive only, not on `pid.*` (tested).
 pub fn ideal_stride(
     cfg: &Config,
     win: &[&TruthFrame],
@@ -467,13 +468,11 @@ pub fn ideal_stride(
     use ankle_core::interp::PeriodicSpline;
     use ankle_core::maccepa::{Tracking as Stride, TrackingInput};
     let n = IDEAL_STRIDE_SAMPLES;
-    let (mut theta, mut reference, mut share, mut count) =
-        (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0usize; n]);
+    let (mut theta, mut reference, mut count) = (vec![0.0; n], vec![0.0; n], vec![0usize; n]);
     for t in win {
         let b = ((t.phase * n as f64) as usize).min(n - 1);
         theta[b] += t.ankle_angle_rad;
         reference[b] += t.reference_torque_nm;
-        share[b] += t.ankle_torque_nm - t.actuator_torque_nm;
         count[b] += 1;
     }
     if count.contains(&0) || !(stride_s > 0.0) {
@@ -483,37 +482,8 @@ pub fn ideal_stride(
         let c = count[b] as f64;
         theta[b] /= c;
         reference[b] /= c;
-        share[b] /= c;
     }
-    // The pawl lets go at once in the simulator, a step the lever cannot follow; the stride
-    // analysis (knee-core's energy transfer) unloads the cable over the servo latency instead:
-    // the largest one-bin drop of the passive share is ramped over `sim.lock_latency_ms`.
-    let drop = (0..n)
-        .map(|b| (b, share[b].abs() - share[(b + 1) % n].abs()))
-        .max_by(|x, y| x.1.total_cmp(&y.1));
-    let ramp = ((cfg.sim.lock_latency_ms * 1e-3 / stride_s) * n as f64).round() as usize;
-    if let Some((b0, d)) = drop
-        && d > 0.0
-        && ramp > 1
-    {
-        // The whole drop: back to where |share| stops rising, on to where it stops falling
-        // (by more than RELEASE_SETTLED_NM a bin).
-        let m = |b: usize| share[b % n].abs();
-        let mut start = b0 + n;
-        while start > b0 && m(start - 1) > m(start) {
-            start -= 1;
-        }
-        let mut fall_end = b0 + n + 1;
-        while fall_end < b0 + 2 * n && m(fall_end + 1) < m(fall_end) - RELEASE_SETTLED_NM {
-            fall_end += 1;
-        }
-        let end = (start + ramp + 1).max(fall_end + 1);
-        let (from, to) = (share[start % n], share[end % n]);
-        let len = (end - start) as f64;
-        for b in start + 1..end {
-            share[b % n] = from + (to - from) * (b - start) as f64 / len;
-        }
-    }
+    let share = ideal_et_share(cfg, n)?;
     let tau: Vec<f64> = reference.iter().zip(&share).map(|(r, e)| r - e).collect();
     let time: Vec<f64> = (0..n).map(|b| stride_s * (b as f64 + 0.5) / n as f64).collect();
     let weights = vec![stride_s / n as f64; n];
@@ -535,6 +505,50 @@ pub fn ideal_stride(
     let traj =
         drive.trajectory(&ideal.phi_velocity_rad_s, &ideal.torque_nm, &accel, &weights).ok()?;
     Some((ideal, traj))
+}
+
+/// The ET cable's ankle torque `T_a,ET` (N·m, ≤ 0) of the ideal stride at the centres of `n`
+/// bins of phase, `(b + ½)/n`: knee-core's stride analysis (`knee_core::energy`, the stiff
+/// cable, its release unloaded over the servo latency) on the walker's gait (`[sim] gait`
+/// scaled to `user.mass_kg`), with the configured cable (`[energy_transfer]`), lock latency
+/// (`sim.lock_latency_ms`) and state-machine thresholds (`[gait]`), linear between the analysis'
+/// samples. All zeros with the cable disabled. `None` if the analysis cannot run.
+pub fn ideal_et_share(cfg: &Config, n: usize) -> Option<Vec<f64>> {
+    use knee_core::energy::{EnergyOptions, energy_transfer};
+    use knee_core::knee::{Knee, KneeConfig};
+    let Some(et) = crate::si::et_cable_from(cfg).ok()? else { return Some(vec![0.0; n]) };
+    let gait = crate::si::load_gait(&cfg.sim.gait)
+        .ok()?
+        .scaled_to(cfg.user.mass_kg, cfg.sim.stride_s)
+        .ok()?;
+    let knee = Knee::new(KneeConfig {
+        et,
+        servo_latency_s: cfg.sim.lock_latency_ms * 1e-3,
+        ..KneeConfig::default()
+    })
+    .ok()?;
+    let opts = EnergyOptions {
+        tunables: crate::si::gait_config_from(cfg).tunables,
+        maccepa: None,
+        ..EnergyOptions::default()
+    };
+    let r = energy_transfer(&gait, &knee, &opts).ok()?;
+    let (pct, t) = (&r.gait_pct, &r.ankle_et_torque_nm);
+    let m = pct.len();
+    if m < 2 || t.len() != m {
+        return None;
+    }
+    // Periodic linear interpolation in phase (the samples cover [0, 100) % of the stride).
+    let at = |p: f64| -> f64 {
+        let x = p * 100.0;
+        let i = pct.partition_point(|&q| q <= x);
+        let (i0, i1) = if i == 0 { (m - 1, 0) } else { (i - 1, i % m) };
+        let (x0, x1) = (pct[i0], if i1 == 0 { pct[0] + 100.0 } else { pct[i1] });
+        let x = if i == 0 { x + 100.0 } else { x };
+        let w = if x1 > x0 { (x - x0) / (x1 - x0) } else { 0.0 };
+        t[i0] + (t[i1] - t[i0]) * w
+    };
+    Some((0..n).map(|b| at((b as f64 + 0.5) / n as f64)).collect())
 }
 
 /// Runs the controller and the simulator in one process with the sensor-triggered cycle's

@@ -136,3 +136,80 @@ fn the_walk_plot_is_a_png_with_every_series_drawn() {
         assert!(*n > 500, "colour {c} drawn in {n} pixels");
     }
 }
+
+/// The ideal stride depends on the gait, the pretension, the ET setting and the drive, never on
+/// what the controller did: walks at `pid.kp_per_s` = 10, 40 and 160 (and `ki` 0, feed-forward
+/// off) give the same ideal bit for bit, and so does a window whose walked torques
+/// (actuator and ankle, hence the walked cable share) are overwritten with zeros. Hand check of
+/// the ET share: at `n` = the analysis' own sample count, each bin centre lies midway between
+/// two of knee-core's samples, so the share there is their mean; it is zero in swing (the pawl
+/// open) and never positive (a cable only plantarflexes); with the cable disabled it is zero.
+#[test]
+fn the_ideal_stride_is_invariant_to_the_controller_gains() {
+    use ankled::walk::{ideal_et_share, ideal_stride};
+    let base = load_config(None, &[Override::Motor("ec4pole30_14".into())]).unwrap();
+    let ideal_of = |cfg: &ankled::config::Config, zero_torques: bool| {
+        let rec = record_in_process(cfg, 3).unwrap();
+        let mut win: Vec<_> = rec.truth.into_iter().filter(|t| t.strides >= 1).collect();
+        if zero_torques {
+            for t in &mut win {
+                t.actuator_torque_nm = 0.0;
+                t.ankle_torque_nm = 0.0;
+            }
+        }
+        let refs: Vec<_> = win.iter().collect();
+        ideal_stride(&base, &refs, base.sim.stride_s).expect("ideal stride")
+    };
+    let (ideal, traj) = ideal_of(&base, false);
+    for (kp, ki, ff) in [(10.0, 100.0, true), (160.0, 100.0, true), (40.0, 0.0, false)] {
+        let mut cfg = base.clone();
+        cfg.pid.kp_per_s = kp;
+        cfg.pid.ki_per_s2 = ki;
+        cfg.pid.feedforward = ff;
+        let (i, t) = ideal_of(&cfg, false);
+        assert_eq!(i, ideal, "kp {kp} ki {ki} feed-forward {ff}");
+        assert_eq!(t, traj, "kp {kp} ki {ki} feed-forward {ff}");
+    }
+    let (i, t) = ideal_of(&base, true);
+    assert_eq!((i, t), (ideal, traj), "walked torques zeroed");
+
+    // The share against knee-core's samples (gait_pct = 100 i / m, uniform).
+    use knee_core::energy::{EnergyOptions, energy_transfer};
+    use knee_core::knee::{Knee, KneeConfig};
+    let et = ankled::si::et_cable_from(&base).unwrap().unwrap();
+    let gait = ankled::si::load_gait(&base.sim.gait)
+        .unwrap()
+        .scaled_to(base.user.mass_kg, base.sim.stride_s)
+        .unwrap();
+    let knee = Knee::new(KneeConfig {
+        et,
+        servo_latency_s: base.sim.lock_latency_ms * 1e-3,
+        ..KneeConfig::default()
+    })
+    .unwrap();
+    let opts = EnergyOptions {
+        tunables: ankled::si::gait_config_from(&base).tunables,
+        maccepa: None,
+        ..EnergyOptions::default()
+    };
+    let r = energy_transfer(&gait, &knee, &opts).unwrap();
+    let m = r.gait_pct.len();
+    for (i, p) in r.gait_pct.iter().enumerate() {
+        assert!((p - 100.0 * i as f64 / m as f64).abs() < 1e-9, "sample {i} at {p} %");
+    }
+    let share = ideal_et_share(&base, m).unwrap();
+    let t = &r.ankle_et_torque_nm;
+    assert!(t.iter().any(|&x| x < -10.0), "the cable loads the ankle in push-off");
+    for b in 0..m {
+        let want = 0.5 * (t[b] + t[(b + 1) % m]);
+        assert!((share[b] - want).abs() < 1e-9, "bin {b}: {} vs {want}", share[b]);
+        assert!(share[b] <= 0.0, "bin {b}");
+    }
+    // Swing (70–95 %): the pawl is open.
+    assert!(
+        share[(0.70 * m as f64) as usize..(0.95 * m as f64) as usize].iter().all(|&x| x == 0.0)
+    );
+    let mut off = base.clone();
+    off.energy_transfer.enabled = false;
+    assert!(ideal_et_share(&off, 100).unwrap().iter().all(|&x| x == 0.0));
+}
