@@ -12,10 +12,18 @@
 //!    heel strike and `T̂` the stride estimate, updated at every heel strike by
 //!    `T̂ ← T̂ + g (T_meas − T̂)` when `T_meas` is within `[stride_min_s, stride_max_s]`. Past
 //!    `stride_max_s` without a heel strike the user has stopped: phase 0 (heel-strike torque ≈ 0).
-//!    From the sound leg's heel strike (≈ half a stride) the phase runs from its learned phase
-//!    at this stride's own rate ([`PhaseEstimator::phase`]), so the push-off is timed by the
-//!    stride in progress; the correction this makes is blended in with the position loop's time
-//!    constant `1/k_p`, so the set-point does not jump.
+//!    From the stride's anchor event, the CoP threshold (WA → ET, ≈ 37 % of the stride; the
+//!    estimator's `sound_heel_strike*` names are from when the sound heel strike was the anchor)
+//!    the phase runs from its learned phase at this stride's own rate
+//!    ([`PhaseEstimator::phase`]), so the push-off is timed by the stride in progress; the
+//!    correction this makes is blended in with the position loop's time constant `1/k_p`, so the
+//!    set-point does not jump. The anchor must precede the push-off's torque peak (≈ 46 %): with
+//!    the sound heel strike (≈ 50 %) as the anchor, the peak was timed by the mean of earlier
+//!    strides, and in a stride 2–4 % shorter than that mean (the walker's stride jitter) it came
+//!    11–18 ms late in true phase, where the ankle plantarflexes faster and the lever with it:
+//!    221–248 W of mechanical power against ≈ 190 W in the other strides (EC-4pole 14:1,
+//!    `tests/tracking.rs`). Anchored at the CoP threshold the phase error at the peak is
+//!    ≤ 0.2 % of a stride in every stride.
 //! 4. **desired torque**: `τ_d = s · f · τ_ref(φ_g)` with `τ_ref` the reference gait scaled to the
 //!    user's mass (N·m), `f` the configured fraction, `s = s_fade · r` the torque scale: the fade
 //!    factor `s_fade` (1, or falling to 0 after SIGTERM) times the **ramp-in** `r` (below). The actuator supplies `τ_a = τ_d − τ_ET − τ_p`, where `τ_ET` is the ET
@@ -58,7 +66,8 @@
 //! resonance (`k_p` 5–10/s for the RE 30) would matter on hardware with that resonance; the
 //! simulator has none, and there it only adds lag. So one default set, live-tunable as `pid.*`.
 //! Measured (`ankled walk --strides 10 --motor M --config F`, F = `[pid] kp_per_s = K`, release,
-//! sensor trigger; actuator RMS / peak, ankle at the true phase RMS / peak, % of peak torque):
+//! sensor trigger; actuator RMS / peak, ankle at the true phase RMS / peak, % of peak torque;
+//! measured with the sound heel strike as the phase's anchor, before the CoP threshold, stage 3):
 //!
 //! | `k_p`, 1/s | ec4pole30_14 | re30_86 (voltage-clipped cycles) |
 //! |---|---|---|
@@ -226,7 +235,9 @@ impl PhaseEstimator {
     /// (25 ms) the blend is done (`e^{-3}`) within 75 ms, 7.5 % of a 1 s stride. (Measured on
     /// the EC-4pole walk, `tests/tracking.rs`: the actuator's and the ankle's tracking and the
     /// power ratios move by < 0.5 % of peak torque against the step; the peak mechanical power
-    /// is not set by this correction.)
+    /// is not set by this correction but by the anchor's timing, module docs stage 3.) The
+    /// controller calls [`Self::sound_heel_strike`] at the stride's anchor event, the CoP
+    /// threshold.
     pub fn phase(&self, t_s: f64) -> Option<f64> {
         let hs = self.last_hs_s?;
         let dt = t_s - hs;
@@ -745,9 +756,11 @@ impl Controller {
             // contact edge in its fallback (e.g. standing up) is not a stride boundary.
             let hs = out.events.contains(knee_core::Events::HEEL_STRIKE)
                 && matches!(out.state, GaitState::EarlyStance | GaitState::MidStance);
-            // The sound heel strike as the machine takes it: MS → LS (double support).
-            let shs = out.events.contains(knee_core::Events::SOUND_HEEL_STRIKE)
-                && out.state == GaitState::LateStance;
+            // The stride's re-anchoring event (`PhaseEstimator::phase`): the CoP threshold
+            // (WA → ET, ≈ 37 % of the stride), the last event of the stride before the push-off
+            // peak (≈ 46 %); the sound heel strike (≈ 50 %) comes after it and cannot time it.
+            let shs = out.events.contains(knee_core::Events::COP_THRESHOLD)
+                && matches!(out.state, GaitState::MidStance | GaitState::LateStance);
             (out.state, out.commands, hs, shs)
         } else {
             let safe = knee_core::LockCommands { wa_lock: true, et_lock: false };

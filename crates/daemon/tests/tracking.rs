@@ -11,14 +11,22 @@
 //!
 //! | motor | actuator RMS / peak | ankle RMS / peak | work, peak power, electrical vs ideal |
 //! |---|---|---|---|
-//! | ec4pole30_14 | 1.9 % / 8.6 % | 3.0 % / 18.3 % | 1.04×, 1.36×, 0.87× |
-//! | re30_86 | 8.1 % / 18.5 % | 8.7 % / 30.3 % | 0.92×, 0.56×, 0.03× (ideal beyond the drive) |
+//! | ec4pole30_14 | 1.9 % / 8.2 % | 2.8 % / 18.3 % | 1.01×, 0.91×, 0.94× |
+//! | re30_86 | 8.1 % / 18.0 % | 8.7 % / 30.3 % | 0.91×, 0.46×, 0.07× (ideal beyond the drive) |
 //!
-//! With the sound-heel-strike correction in one step (before it was blended in with `1/k_p`)
-//! the EC-4pole's were 1.9 % / 8.2 %, 3.0 % / 18.4 %, 1.03×, 1.36×, 0.87×. The peak power is
-//! that of 3 of the 20 strides (6, 13, 18: 248, 221, 241 W at φ ≈ 0.47–0.48; the others'
-//! stride peaks are 162–208 W against the ideal's 182 W), and it is 248 W whatever the blend's
-//! time constant (0, 25, 50 and 100 ms measured): the phase correction is not its cause.
+//! The ideal stride (`walk::ideal_stride`) takes the ET cable's share from knee-core's stride
+//! analysis of the gait, not from the walked cable (whose lock edges the controller commands):
+//! 20.1 J and 219 W per stride on this gait, against 19.8 J and 182 W when it took the walked
+//! share (the analysis' pawl schedule differs from the walked one by its own state-machine
+//! timing on the gait's GRF).
+//!
+//! Before the phase was re-anchored at the CoP threshold (it was the sound heel strike, which
+//! follows the push-off peak) the EC-4pole's were 1.9 % / 8.6 %, 3.0 % / 18.5 %, and 1.03×,
+//! 1.36×, 0.87× against the old ideal (1.02×, 1.14×, 0.93× against this one): three of the 20
+//! strides (6, 13, 18: 248, 221, 241 W at true phase 0.47–0.48) were 2–4 % shorter than the
+//! stride estimate, so the torque peak came 11–18 ms late in true phase, where the ankle
+//! plantarflexes faster. Now every stride's peak is 183–198 W and the phase error at it
+//! ≤ 0.2 % of a stride (`controller` module docs, stage 3).
 
 use ankled::cli::{Override, load_config};
 use ankled::walk::{PHASE_BINS, WalkSummary, record_in_process, score};
@@ -30,11 +38,11 @@ fn walk(motor: &str, strides: u64) -> WalkSummary {
 }
 
 /// Goals (EC-4pole 30 14:1, 20 strides): actuator tracking RMS ≤ 5 % and peak ≤ 15 %: reached
-/// (1.9 %, 8.6 %). Ankle torque vs the reference at the true phase RMS ≤ 6 % and peak ≤ 20 %:
-/// reached (3.0 %, 18.3 %; the peak is at the ET release, half the cable's torque either side
-/// of it, `controller::EtRelease`). Work at the moment arm ≤ 1.3× the ideal: reached (1.03×);
-/// peak mechanical power ≤ 1.3×: **not reached**, 1.36× (3 of 20 strides at φ ≈ 0.48, module
-/// docs; not the phase correction at the sound heel strike); electrical energy ≤ 1.3× the motor model's prediction: reached (0.87×).
+/// (1.9 %, 8.2 %). Ankle torque vs the reference at the true phase RMS ≤ 6 % and peak ≤ 20 %:
+/// reached (2.8 %, 18.3 %; the peak is at the ET release, half the cable's torque either side
+/// of it, `controller::EtRelease`). Work at the moment arm ≤ 1.3× the ideal: reached (1.01×);
+/// peak mechanical power ≤ 1.3×: reached (0.91×); electrical energy ≤ 1.3× the motor model's
+/// prediction: reached (0.94×).
 #[test]
 fn the_ec4pole30_14_tracks_the_actuator_torque_within_the_goals() {
     let s = walk("ec4pole30_14", 20);
@@ -47,7 +55,7 @@ fn the_ec4pole30_14_tracks_the_actuator_torque_within_the_goals() {
     let p = &s.power;
     assert!(p.valid, "{s}");
     assert!(p.work_ratio() <= 1.2, "work {:.3}×", p.work_ratio());
-    assert!(p.peak_power_ratio() <= 1.5, "peak power {:.3}× (goal 1.3×)", p.peak_power_ratio());
+    assert!(p.peak_power_ratio() <= 1.1, "peak power {:.3}× (goal 1.3×)", p.peak_power_ratio());
     assert!(p.electrical_ratio() <= 1.0, "electrical {:.3}×", p.electrical_ratio());
     // The drive never clipped: no current or voltage saturation, no velocity-command clip.
     assert_eq!(s.saturation.current + s.saturation.voltage, 0, "{s}");
@@ -57,8 +65,8 @@ fn the_ec4pole30_14_tracks_the_actuator_torque_within_the_goals() {
 /// The as-built RE 30 86:1 (Flynn reports it undersized): the supply voltage clips the motor
 /// (its speed limit at the current drawn) in every scored stride, the velocity command sits at
 /// its limit for ≈ 2/3 of the cycles, and the tracking goals are not reached (actuator 8.1 % /
-/// 18.5 %, ankle 8.7 % / 30.3 %). The ideal stride asks the motor model for 7.5× its speed
-/// limit and ≈ 13× its RMS current: the drive cannot deliver the stride within its limits.
+/// 18.0 %, ankle 8.7 % / 30.3 %). The ideal stride asks the motor model for 8.4× its speed
+/// limit and ≈ 7.6× its RMS current: the drive cannot deliver the stride within its limits.
 #[test]
 fn the_re30_86_is_speed_limited_in_every_stride_as_flynn_reports() {
     let s = walk("re30_86", 20);
