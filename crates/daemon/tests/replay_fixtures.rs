@@ -1,16 +1,18 @@
 //! The controller replayed over walks recorded by the real processes (`tests/fixtures/`), with
 //! the configuration stored in each file.
 //!
-//! * The fixtures recorded at `0eead21` (protocol version 2) must reproduce the recorded commands
+//! * The fixtures recorded at `92f5186` (protocol version 2) must reproduce the recorded commands
 //!   bit for bit: a structural change to the daemon that alters what the motor is told fails
-//!   here. They replace the `917cd64` recordings, on purpose: the gait phase's re-anchoring at
-//!   the sound leg's heel strike is now blended in with the position loop's time constant
-//!   instead of applied in one step (`PhaseEstimator::phase`); replayed by the new controller
-//!   the `917cd64` files differ from cycle 2877 (default) and 2937 (EC-4pole 14:1), the sound
-//!   heel strike of the second walked stride (the first with a learned sound-heel-strike
-//!   phase), in the moment-arm set-point, the motor velocity and the `LIMITED` bit, and nowhere
-//!   before it. (The `917cd64` files had replaced the `7211d1d` ones when the ET cable's torque
-//!   began to be handed over across a commanded release and the phase to be re-anchored.)
+//!   here. They replace the `0eead21` recordings, on purpose: the gait phase is now re-anchored
+//!   in each stride at the CoP threshold (WA → ET, before the push-off peak) instead of the
+//!   sound leg's heel strike (after it), `controller` module docs stage 3; replayed by the new
+//!   controller the `0eead21` files differ from cycle 2821 (default) and 2803 (EC-4pole 14:1),
+//!   the CoP threshold of the second walked stride (the first with a learned anchor phase), in
+//!   the moment-arm set-point and the motor velocity (and the `LIMITED` bit, default, from
+//!   2826), and nowhere before it. (The `0eead21` files had replaced the `917cd64` ones when the
+//!   sound-heel-strike re-anchoring began to be blended in with `1/k_p`; those had replaced the
+//!   `7211d1d` ones when the ET cable's torque began to be handed over across a commanded
+//!   release and the phase to be re-anchored.)
 //! * The fixtures recorded at `0eb8d07` (protocol version 1: 616-byte sensor frames, no epoch),
 //!   before the rooms refactor, are the old-version test: they must still read and replay to the
 //!   end. Their commands were bit-exact through every structural change; they stopped being so,
@@ -39,15 +41,15 @@ fn replayed(name: &str, min_cycles: usize) -> ReplayReport {
 }
 
 #[test]
-fn the_default_walk_recorded_at_0eead21_replays_bit_for_bit() {
-    let rep = replayed("walk-0eead21-default.mcap", 3510);
+fn the_default_walk_recorded_at_92f5186_replays_bit_for_bit() {
+    let rep = replayed("walk-92f5186-default.mcap", 3490);
     assert!(rep.bit_exact(), "{}", rep.text());
     assert_eq!(rep.recorded_version, 2);
 }
 
 #[test]
-fn the_ec4pole30_14_walk_recorded_at_0eead21_replays_bit_for_bit() {
-    let rep = replayed("walk-0eead21-ec4pole30_14.mcap", 3490);
+fn the_ec4pole30_14_walk_recorded_at_92f5186_replays_bit_for_bit() {
+    let rep = replayed("walk-92f5186-ec4pole30_14.mcap", 3510);
     assert!(rep.bit_exact(), "{}", rep.text());
     assert_eq!(rep.recorded_version, 2);
 }

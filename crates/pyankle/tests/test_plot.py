@@ -209,7 +209,7 @@ def test_state_timeline_of_a_state_machine_run() -> None:
 
 
 def test_state_timeline_of_a_daemon_recording() -> None:
-    log = pyankle.read_log(ROOT / "crates" / "daemon" / "tests" / "fixtures" / "walk-0eead21-default.mcap")
+    log = pyankle.read_log(ROOT / "crates" / "daemon" / "tests" / "fixtures" / "walk-92f5186-default.mcap")
     ax = plot.state_timeline(log)
     st = log["/status"]
     np.testing.assert_array_equal(ax.lines[0].get_xdata(), st["log_time_s"])
