@@ -17,6 +17,12 @@
 //!   reference at the true phase, which adds the phase-estimation error.
 //! * **Motor**: electrical energy drawn (positive electrical power, no regeneration) per stride,
 //!   and peak mechanical power.
+//! * **Power**: the positive work and peak mechanical power `T φ̇` at the moment arm per stride,
+//!   and the electrical energy, as ratios to the ideal stride ([`ideal_stride`]: ankle-core's
+//!   stride analysis and motor model on the gait's θ and reference, less the ET cable's share
+//!   from knee-core's stride analysis of the same gait, lock latency and ET setting). Nothing
+//!   the controller does enters the ideal: it depends on the gait, the pretension, the ET
+//!   setting and the drive only.
 //! * **Timing**: the loop's wake-up lateness percentiles and overruns (from every status frame);
 //!   sensor-to-command latency (simulator receipt of a command minus the sample time of the
 //!   sensor frame it answers), and the sensor frame's age when the controller acted on it
@@ -407,11 +413,13 @@ impl ClipTest {
     }
 }
 
-/// The walk's power against the ideal stride (module docs, "Power"): the walked stride averaged
-/// over the window in [`IDEAL_STRIDE_SAMPLES`] bins of true phase (ankle angle θ, and the torque
-/// the actuator must supply: the reference less the ET cable's and the parallel spring's true
-/// shares), tracked by ankle-core's stride analysis (`maccepa::Tracking`, the configured
-/// pretension), and the motor model (`motor::Drive::trajectory`) on that ideal.
+/// The walk's power against the ideal stride (module docs, "Power"): the walked stride's
+/// positive work and peak `|T φ̇|` at the moment arm against [`ideal_stride`]: the window
+/// averaged in [`IDEAL_STRIDE_SAMPLES`] bins of true phase (ankle angle θ and the reference,
+/// both prescribed by the simulator), the torque the actuator must supply the reference less
+/// the ET cable's share of the gait's stride analysis ([`ideal_et_share`]; the simulator has
+/// no parallel spring), tracked by ankle-core's stride analysis (`maccepa::Tracking`, the
+/// configured pretension), and the motor model (`motor::Drive::trajectory`) on that ideal.
 fn power_comparison(
     cfg: &Config,
     win: &[&TruthFrame],
@@ -451,7 +459,7 @@ fn power_comparison(
     out
 }
 
-/// The ideal stride of a scoring window ([`power_comparison`]): ankle-core's stride analysis
+/// The ideal stride of a scoring window (`power_comparison`): ankle-core's stride analysis
 /// on the window's mean stride ([`IDEAL_STRIDE_SAMPLES`] bins of true phase; `None` if a bin is
 /// empty), and the motor model on it. Only what the controller cannot influence enters: the
 /// ankle angle θ and the reference torque, which the simulator prescribes at the true phase,
