@@ -17,8 +17,11 @@
 //! The ideal stride (`walk::ideal_stride`) takes the ET cable's share from knee-core's stride
 //! analysis of the gait, not from the walked cable (whose lock edges the controller commands):
 //! 20.1 J and 219 W per stride on this gait, against 19.8 J and 182 W when it took the walked
-//! share (the analysis' pawl schedule differs from the walked one by its own state-machine
-//! timing on the gait's GRF).
+//! share. The pawl schedules agree (ET locked 38.9–63.1 % in the analysis, 39.2–63.3 % walked);
+//! the ideal's peak is now at the ET release (218 W at 64.6 %, knee-core unloading the cable
+//! over the servo latency, where the old ideal ramped the walked drop over a longer span), and
+//! its push-off peak (40–56 %) is 201 W. The walked peak (198 W) is at push-off: 0.99× the
+//! ideal's push-off peak, 0.91× its overall peak.
 //!
 //! Before the phase was re-anchored at the CoP threshold (it was the sound heel strike, which
 //! follows the push-off peak) the EC-4pole's were 1.9 % / 8.6 %, 3.0 % / 18.5 %, and 1.03×,
