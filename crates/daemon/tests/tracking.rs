@@ -11,14 +11,25 @@
 //!
 //! | motor | actuator RMS / peak | ankle RMS / peak | work, peak power, electrical vs ideal |
 //! |---|---|---|---|
-//! | ec4pole30_14 | 1.9 % / 8.6 % | 3.0 % / 18.3 % | 1.04×, 1.36×, 0.87× |
-//! | re30_86 | 8.1 % / 18.5 % | 8.7 % / 30.3 % | 0.92×, 0.56×, 0.03× (ideal beyond the drive) |
+//! | ec4pole30_14 | 1.9 % / 8.2 % | 2.8 % / 18.3 % | 1.01×, 0.91×, 0.94× |
+//! | re30_86 | 8.1 % / 18.0 % | 8.7 % / 30.3 % | 0.91×, 0.46×, 0.07× (ideal beyond the drive) |
 //!
-//! With the sound-heel-strike correction in one step (before it was blended in with `1/k_p`)
-//! the EC-4pole's were 1.9 % / 8.2 %, 3.0 % / 18.4 %, 1.03×, 1.36×, 0.87×. The peak power is
-//! that of 3 of the 20 strides (6, 13, 18: 248, 221, 241 W at φ ≈ 0.47–0.48; the others'
-//! stride peaks are 162–208 W against the ideal's 182 W), and it is 248 W whatever the blend's
-//! time constant (0, 25, 50 and 100 ms measured): the phase correction is not its cause.
+//! The ideal stride (`walk::ideal_stride`) takes the ET cable's share from knee-core's stride
+//! analysis of the gait, not from the walked cable (whose lock edges the controller commands):
+//! 20.1 J and 219 W per stride on this gait, against 19.8 J and 182 W when it took the walked
+//! share. The pawl schedules agree (ET locked 38.9–63.1 % in the analysis, 39.2–63.3 % walked);
+//! the ideal's peak is now at the ET release (218 W at 64.6 %, knee-core unloading the cable
+//! over the servo latency, where the old ideal ramped the walked drop over a longer span), and
+//! its push-off peak (40–56 %) is 201 W. The walked peak (198 W) is at push-off: 0.99× the
+//! ideal's push-off peak, 0.91× its overall peak.
+//!
+//! Before the phase was re-anchored at the CoP threshold (it was the sound heel strike, which
+//! follows the push-off peak) the EC-4pole's were 1.9 % / 8.6 %, 3.0 % / 18.5 %, and 1.03×,
+//! 1.36×, 0.87× against the old ideal (1.02×, 1.14×, 0.93× against this one): three of the 20
+//! strides (6, 13, 18: 248, 221, 241 W at true phase 0.47–0.48) were 2–4 % shorter than the
+//! stride estimate, so the torque peak came 11–18 ms late in true phase, where the ankle
+//! plantarflexes faster. Now every stride's peak is 183–198 W and the phase error at it
+//! ≤ 0.2 % of a stride (`controller` module docs, stage 3).
 
 use ankled::cli::{Override, load_config};
 use ankled::walk::{PHASE_BINS, WalkSummary, record_in_process, score};
@@ -30,11 +41,11 @@ fn walk(motor: &str, strides: u64) -> WalkSummary {
 }
 
 /// Goals (EC-4pole 30 14:1, 20 strides): actuator tracking RMS ≤ 5 % and peak ≤ 15 %: reached
-/// (1.9 %, 8.6 %). Ankle torque vs the reference at the true phase RMS ≤ 6 % and peak ≤ 20 %:
-/// reached (3.0 %, 18.3 %; the peak is at the ET release, half the cable's torque either side
-/// of it, `controller::EtRelease`). Work at the moment arm ≤ 1.3× the ideal: reached (1.03×);
-/// peak mechanical power ≤ 1.3×: **not reached**, 1.36× (3 of 20 strides at φ ≈ 0.48, module
-/// docs; not the phase correction at the sound heel strike); electrical energy ≤ 1.3× the motor model's prediction: reached (0.87×).
+/// (1.9 %, 8.2 %). Ankle torque vs the reference at the true phase RMS ≤ 6 % and peak ≤ 20 %:
+/// reached (2.8 %, 18.3 %; the peak is at the ET release, half the cable's torque either side
+/// of it, `controller::EtRelease`). Work at the moment arm ≤ 1.3× the ideal: reached (1.01×);
+/// peak mechanical power ≤ 1.3×: reached (0.91×); electrical energy ≤ 1.3× the motor model's
+/// prediction: reached (0.94×).
 #[test]
 fn the_ec4pole30_14_tracks_the_actuator_torque_within_the_goals() {
     let s = walk("ec4pole30_14", 20);
@@ -47,7 +58,7 @@ fn the_ec4pole30_14_tracks_the_actuator_torque_within_the_goals() {
     let p = &s.power;
     assert!(p.valid, "{s}");
     assert!(p.work_ratio() <= 1.2, "work {:.3}×", p.work_ratio());
-    assert!(p.peak_power_ratio() <= 1.5, "peak power {:.3}× (goal 1.3×)", p.peak_power_ratio());
+    assert!(p.peak_power_ratio() <= 1.1, "peak power {:.3}× (goal 1.3×)", p.peak_power_ratio());
     assert!(p.electrical_ratio() <= 1.0, "electrical {:.3}×", p.electrical_ratio());
     // The drive never clipped: no current or voltage saturation, no velocity-command clip.
     assert_eq!(s.saturation.current + s.saturation.voltage, 0, "{s}");
@@ -57,8 +68,8 @@ fn the_ec4pole30_14_tracks_the_actuator_torque_within_the_goals() {
 /// The as-built RE 30 86:1 (Flynn reports it undersized): the supply voltage clips the motor
 /// (its speed limit at the current drawn) in every scored stride, the velocity command sits at
 /// its limit for ≈ 2/3 of the cycles, and the tracking goals are not reached (actuator 8.1 % /
-/// 18.5 %, ankle 8.7 % / 30.3 %). The ideal stride asks the motor model for 7.5× its speed
-/// limit and ≈ 13× its RMS current: the drive cannot deliver the stride within its limits.
+/// 18.0 %, ankle 8.7 % / 30.3 %). The ideal stride asks the motor model for 8.4× its speed
+/// limit and ≈ 7.6× its RMS current: the drive cannot deliver the stride within its limits.
 #[test]
 fn the_re30_86_is_speed_limited_in_every_stride_as_flynn_reports() {
     let s = walk("re30_86", 20);
@@ -135,4 +146,81 @@ fn the_walk_plot_is_a_png_with_every_series_drawn() {
     for (c, n) in seen.iter().enumerate().skip(3) {
         assert!(*n > 500, "colour {c} drawn in {n} pixels");
     }
+}
+
+/// The ideal stride depends on the gait, the pretension, the ET setting and the drive, never on
+/// what the controller did: walks at `pid.kp_per_s` = 10, 40 and 160 (and `ki` 0, feed-forward
+/// off) give the same ideal bit for bit, and so does a window whose walked torques
+/// (actuator and ankle, hence the walked cable share) are overwritten with zeros. Hand check of
+/// the ET share: at `n` = the analysis' own sample count, each bin centre lies midway between
+/// two of knee-core's samples, so the share there is their mean; it is zero in swing (the pawl
+/// open) and never positive (a cable only plantarflexes); with the cable disabled it is zero.
+#[test]
+fn the_ideal_stride_is_invariant_to_the_controller_gains() {
+    use ankled::walk::{ideal_et_share, ideal_stride};
+    let base = load_config(None, &[Override::Motor("ec4pole30_14".into())]).unwrap();
+    let ideal_of = |cfg: &ankled::config::Config, zero_torques: bool| {
+        let rec = record_in_process(cfg, 3).unwrap();
+        let mut win: Vec<_> = rec.truth.into_iter().filter(|t| t.strides >= 1).collect();
+        if zero_torques {
+            for t in &mut win {
+                t.actuator_torque_nm = 0.0;
+                t.ankle_torque_nm = 0.0;
+            }
+        }
+        let refs: Vec<_> = win.iter().collect();
+        ideal_stride(&base, &refs, base.sim.stride_s).expect("ideal stride")
+    };
+    let (ideal, traj) = ideal_of(&base, false);
+    for (kp, ki, ff) in [(10.0, 100.0, true), (160.0, 100.0, true), (40.0, 0.0, false)] {
+        let mut cfg = base.clone();
+        cfg.pid.kp_per_s = kp;
+        cfg.pid.ki_per_s2 = ki;
+        cfg.pid.feedforward = ff;
+        let (i, t) = ideal_of(&cfg, false);
+        assert_eq!(i, ideal, "kp {kp} ki {ki} feed-forward {ff}");
+        assert_eq!(t, traj, "kp {kp} ki {ki} feed-forward {ff}");
+    }
+    let (i, t) = ideal_of(&base, true);
+    assert_eq!((i, t), (ideal, traj), "walked torques zeroed");
+
+    // The share against knee-core's samples (gait_pct = 100 i / m, uniform).
+    use knee_core::energy::{EnergyOptions, energy_transfer};
+    use knee_core::knee::{Knee, KneeConfig};
+    let et = ankled::si::et_cable_from(&base).unwrap().unwrap();
+    let gait = ankled::si::load_gait(&base.sim.gait)
+        .unwrap()
+        .scaled_to(base.user.mass_kg, base.sim.stride_s)
+        .unwrap();
+    let knee = Knee::new(KneeConfig {
+        et,
+        servo_latency_s: base.sim.lock_latency_ms * 1e-3,
+        ..KneeConfig::default()
+    })
+    .unwrap();
+    let opts = EnergyOptions {
+        tunables: ankled::si::gait_config_from(&base).tunables,
+        maccepa: None,
+        ..EnergyOptions::default()
+    };
+    let r = energy_transfer(&gait, &knee, &opts).unwrap();
+    let m = r.gait_pct.len();
+    for (i, p) in r.gait_pct.iter().enumerate() {
+        assert!((p - 100.0 * i as f64 / m as f64).abs() < 1e-9, "sample {i} at {p} %");
+    }
+    let share = ideal_et_share(&base, m).unwrap();
+    let t = &r.ankle_et_torque_nm;
+    assert!(t.iter().any(|&x| x < -10.0), "the cable loads the ankle in push-off");
+    for b in 0..m {
+        let want = 0.5 * (t[b] + t[(b + 1) % m]);
+        assert!((share[b] - want).abs() < 1e-9, "bin {b}: {} vs {want}", share[b]);
+        assert!(share[b] <= 0.0, "bin {b}");
+    }
+    // Swing (70–95 %): the pawl is open.
+    assert!(
+        share[(0.70 * m as f64) as usize..(0.95 * m as f64) as usize].iter().all(|&x| x == 0.0)
+    );
+    let mut off = base.clone();
+    off.energy_transfer.enabled = false;
+    assert!(ideal_et_share(&off, 100).unwrap().iter().all(|&x| x == 0.0));
 }
