@@ -104,11 +104,7 @@ use crate::maccepa::{
     DEFAULT_LEVER_M, DEFAULT_LINKAGE_M, Maccepa, MaccepaParams, Tracking, TrackingInput,
 };
 use crate::motor::{Drive, MotorChoice, MotorError, MotorTrajectory};
-use crate::spring::{MAX_DEGREE, ParallelSpring};
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
+use crate::spring::{Aggregate, MAX_DEGREE, ParallelSpring, SolveOptions, Stride, solve_lp};
 use std::collections::HashMap;
 
 /// Samples per stride the strides are resampled to by default (the MACCEPA's peak power agrees
@@ -768,111 +764,55 @@ fn better(a: (bool, f64, f64), b: (bool, f64, f64)) -> bool {
 }
 
 /// The multi-stride spring LP (module docs, "What is convex"): `min λ Ē⁺/Ē⁺₀ + (1−λ) P⁺/P⁺₀` over
-/// `k` with the actuator torque `base + Θᵀk`, epigraph variables `e_ij ≥ max(P_ij, 0)` and
-/// `t ≥ max(P_ij, 0)`, in Clarabel's form `A x + s = b, s ≥ 0`. Returns `(k, objective, time)`.
-#[allow(clippy::needless_range_loop)] // several arrays share the sample index
+/// `k` with the actuator torque `base + Θᵀk`, `Ē⁺ = (1/S) Σ_j Σ_i max(P_ij, 0) w_ij`,
+/// `P⁺ = max_j max_i max(P_ij, 0)`. It is the spring module's Eq 8 LP with the energy weight
+/// `λ/Ē⁺₀` on the per-sample quadrature weights, stride weights `1/S`, one shared peak with
+/// weight `(1−λ)/P⁺₀` and no torque term ([`Aggregate::SharedPeaks`]), solved by its
+/// working-set method ([`SolveOptions::FAST`]). Returns `(k, objective, Clarabel time)`.
 fn spring_lp(
     strides: &[CodesignStride],
     bases: &[Vec<f64>],
     degree: usize,
     mix: f64,
 ) -> Result<(Vec<f64>, f64, f64), CodesignError> {
-    let nk = degree + 1;
+    spring_lp_with(strides, bases, degree, mix, SolveOptions::FAST)
+}
+
+/// [`spring_lp`] with the LP method chosen.
+fn spring_lp_with(
+    strides: &[CodesignStride],
+    bases: &[Vec<f64>],
+    degree: usize,
+    mix: f64,
+    opts: SolveOptions,
+) -> Result<(Vec<f64>, f64, f64), CodesignError> {
     let ns = strides.len() as f64;
+    let fail = |status: String| CodesignError::Solver { degree, mix, status };
     // Spring-less normalisers.
     let (mut e0, mut p0) = (0.0, 0.0f64);
     for (s, b) in strides.iter().zip(bases) {
-        for i in 0..s.len() {
-            let p = b[i] * s.theta_velocity_rad_s[i];
-            e0 += p.max(0.0) * s.weights_s[i] / ns;
+        for ((&bi, &wi), &qi) in b.iter().zip(&s.theta_velocity_rad_s).zip(&s.weights_s) {
+            let p = bi * wi;
+            e0 += p.max(0.0) * qi / ns;
             p0 = p0.max(p);
         }
     }
     let e0 = if e0 > 0.0 { e0 } else { 1.0 };
     let p0 = if p0 > 0.0 { p0 } else { 1.0 };
-    let theta_s =
-        strides.iter().flat_map(|s| s.theta_rad.iter()).fold(0.0f64, |a, &t| a.max(t.abs()));
-    let theta_s = if theta_s > 0.0 { theta_s } else { 1.0 };
-    let total: usize = strides.iter().map(|s| s.len()).sum();
-    let (we, wp) = (mix / e0, (1.0 - mix) / p0);
-    let ne = if we > 0.0 { total } else { 0 };
-    let tp = nk + ne;
-    let nvar = tp + 1;
-    let mut q = vec![0.0; nvar];
-    let (mut rows, mut cols, mut vals, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut m = 0usize;
-    let mut col_e = nk;
-    for (s, base) in strides.iter().zip(bases) {
-        for i in 0..s.len() {
-            let w = s.theta_velocity_rad_s[i];
-            let u = s.theta_rad[i] / theta_s;
-            let push_poly =
-                |rows: &mut Vec<usize>, cols: &mut Vec<usize>, vals: &mut Vec<f64>, row: usize| {
-                    let mut pw = 1.0;
-                    for j in 0..nk {
-                        let v = w * pw;
-                        if v != 0.0 {
-                            rows.push(row);
-                            cols.push(j);
-                            vals.push(v);
-                        }
-                        pw *= u;
-                    }
-                };
-            if ne > 0 {
-                push_poly(&mut rows, &mut cols, &mut vals, m);
-                rows.push(m);
-                cols.push(col_e);
-                vals.push(-1.0);
-                b.push(-base[i] * w);
-                m += 1;
-                rows.push(m);
-                cols.push(col_e);
-                vals.push(-1.0);
-                b.push(0.0);
-                m += 1;
-                q[col_e] = we * s.weights_s[i] / ns;
-                col_e += 1;
-            }
-            push_poly(&mut rows, &mut cols, &mut vals, m);
-            rows.push(m);
-            cols.push(tp);
-            vals.push(-1.0);
-            b.push(-base[i] * w);
-            m += 1;
-        }
-    }
-    rows.push(m);
-    cols.push(tp);
-    vals.push(-1.0);
-    b.push(0.0);
-    m += 1;
-    q[tp] = wp.max(0.0);
-    let a = CscMatrix::new_from_triplets(m, nvar, rows, cols, vals);
-    let pm = CscMatrix::<f64>::zeros((nvar, nvar));
-    let cones = [SupportedConeT::NonnegativeConeT(m)];
-    let fail = |status: String| CodesignError::Solver { degree, mix, status };
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .build()
+    let lp_strides = strides
+        .iter()
+        .zip(bases)
+        .map(|(s, b)| {
+            Stride::new(&s.theta_rad, &s.theta_velocity_rad_s, b, s.stride_s / s.len() as f64)
+                .map(|st| st.with_energy_weights(&s.weights_s))
+        })
+        .collect::<Result<Vec<_>, _>>()
         .map_err(|e| fail(e.to_string()))?;
-    let mut solver =
-        DefaultSolver::new(&pm, &q, &a, &b, &cones, settings).map_err(|e| fail(e.to_string()))?;
-    solver.solve();
-    let sol = &solver.solution;
-    if !matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-        return Err(fail(format!("{:?}", sol.status)));
-    }
-    let mut k = Vec::with_capacity(nk);
-    let mut scale = 1.0;
-    for x in &sol.x[..nk] {
-        k.push(x / scale);
-        scale *= theta_s;
-    }
-    if k.iter().any(|v| !v.is_finite()) {
-        return Err(fail("non-finite solution".into()));
-    }
-    Ok((k, sol.obj_val, sol.solve_time))
+    let lambda = vec![1.0 / ns; strides.len()];
+    let w = [mix / e0, (1.0 - mix) / p0, 0.0];
+    let sol = solve_lp(&lp_strides, &lambda, Aggregate::SharedPeaks, degree, w, opts)
+        .map_err(|e| fail(e.to_string()))?;
+    Ok((sol.k[..=degree].to_vec(), sol.solver_objective, sol.solve_time_s))
 }
 
 /// The output trajectory's peak |Tω| and positive energy.

@@ -221,6 +221,8 @@ pub struct Stride<'a> {
     theta_dot: &'a [f64],
     torque: &'a [f64],
     dt: f64,
+    /// Per-sample quadrature weights (s) of the LP's energy term; `None`: `dt` each.
+    energy_weights: Option<&'a [f64]>,
 }
 
 impl<'a> Stride<'a> {
@@ -251,7 +253,13 @@ impl<'a> Stride<'a> {
         if !(dt_s > 0.0 && dt_s.is_finite()) {
             return Err(StrideError::BadStep { value: dt_s });
         }
-        Ok(Self { theta: theta_rad, theta_dot: theta_dot_rad_s, torque: torque_nm, dt: dt_s })
+        Ok(Self {
+            theta: theta_rad,
+            theta_dot: theta_dot_rad_s,
+            torque: torque_nm,
+            dt: dt_s,
+            energy_weights: None,
+        })
     }
 
     /// The ankle samples of a [`crate::GaitCycle`], `dt = stride_s / len` (its samples are uniform).
@@ -261,7 +269,23 @@ impl<'a> Stride<'a> {
             theta_dot: g.ankle_velocity_rad_s(),
             torque: g.ankle_torque_nm(),
             dt: g.stride_s() / g.len() as f64,
+            energy_weights: None,
         }
+    }
+
+    /// The same stride with its own quadrature weights (s, one per sample, checked by the
+    /// caller) on the LP's energy term instead of `dt` each (the co-design's periodic
+    /// trapezoid weights). Only the LP uses them; [`metrics`] keeps `dt`.
+    pub(crate) fn with_energy_weights(mut self, weights_s: &'a [f64]) -> Self {
+        debug_assert_eq!(weights_s.len(), self.len());
+        self.energy_weights = Some(weights_s);
+        self
+    }
+
+    /// The LP's energy weight of sample `i`, s.
+    #[inline]
+    pub(crate) fn energy_weight(&self, i: usize) -> f64 {
+        self.energy_weights.map_or(self.dt, |w| w[i])
     }
 
     /// Number of samples `p`.

@@ -3,6 +3,188 @@ use crate::cam::CamCheck;
 use crate::maccepa::MaccepaAt;
 use crate::spring::{Stride, optimize};
 
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+
+/// The co-design's spring LP as it was written before it shared the spring module's builder (every
+/// sample in every epigraph, Clarabel's defaults), kept as the reference for the shared one: `min λ Ē⁺/Ē⁺₀ + (1−λ) P⁺/P⁺₀` over
+/// `k` with the actuator torque `base + Θᵀk`, epigraph variables `e_ij ≥ max(P_ij, 0)` and
+/// `t ≥ max(P_ij, 0)`, in Clarabel's form `A x + s = b, s ≥ 0`. Returns `(k, objective, time)`.
+#[allow(clippy::needless_range_loop)] // several arrays share the sample index
+fn spring_lp_as_written(
+    strides: &[CodesignStride],
+    bases: &[Vec<f64>],
+    degree: usize,
+    mix: f64,
+) -> Result<(Vec<f64>, f64, f64), CodesignError> {
+    let nk = degree + 1;
+    let ns = strides.len() as f64;
+    // Spring-less normalisers.
+    let (mut e0, mut p0) = (0.0, 0.0f64);
+    for (s, b) in strides.iter().zip(bases) {
+        for i in 0..s.len() {
+            let p = b[i] * s.theta_velocity_rad_s[i];
+            e0 += p.max(0.0) * s.weights_s[i] / ns;
+            p0 = p0.max(p);
+        }
+    }
+    let e0 = if e0 > 0.0 { e0 } else { 1.0 };
+    let p0 = if p0 > 0.0 { p0 } else { 1.0 };
+    let theta_s =
+        strides.iter().flat_map(|s| s.theta_rad.iter()).fold(0.0f64, |a, &t| a.max(t.abs()));
+    let theta_s = if theta_s > 0.0 { theta_s } else { 1.0 };
+    let total: usize = strides.iter().map(|s| s.len()).sum();
+    let (we, wp) = (mix / e0, (1.0 - mix) / p0);
+    let ne = if we > 0.0 { total } else { 0 };
+    let tp = nk + ne;
+    let nvar = tp + 1;
+    let mut q = vec![0.0; nvar];
+    let (mut rows, mut cols, mut vals, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut m = 0usize;
+    let mut col_e = nk;
+    for (s, base) in strides.iter().zip(bases) {
+        for i in 0..s.len() {
+            let w = s.theta_velocity_rad_s[i];
+            let u = s.theta_rad[i] / theta_s;
+            let push_poly =
+                |rows: &mut Vec<usize>, cols: &mut Vec<usize>, vals: &mut Vec<f64>, row: usize| {
+                    let mut pw = 1.0;
+                    for j in 0..nk {
+                        let v = w * pw;
+                        if v != 0.0 {
+                            rows.push(row);
+                            cols.push(j);
+                            vals.push(v);
+                        }
+                        pw *= u;
+                    }
+                };
+            if ne > 0 {
+                push_poly(&mut rows, &mut cols, &mut vals, m);
+                rows.push(m);
+                cols.push(col_e);
+                vals.push(-1.0);
+                b.push(-base[i] * w);
+                m += 1;
+                rows.push(m);
+                cols.push(col_e);
+                vals.push(-1.0);
+                b.push(0.0);
+                m += 1;
+                q[col_e] = we * s.weights_s[i] / ns;
+                col_e += 1;
+            }
+            push_poly(&mut rows, &mut cols, &mut vals, m);
+            rows.push(m);
+            cols.push(tp);
+            vals.push(-1.0);
+            b.push(-base[i] * w);
+            m += 1;
+        }
+    }
+    rows.push(m);
+    cols.push(tp);
+    vals.push(-1.0);
+    b.push(0.0);
+    m += 1;
+    q[tp] = wp.max(0.0);
+    let a = CscMatrix::new_from_triplets(m, nvar, rows, cols, vals);
+    let pm = CscMatrix::<f64>::zeros((nvar, nvar));
+    let cones = [SupportedConeT::NonnegativeConeT(m)];
+    let fail = |status: String| CodesignError::Solver { degree, mix, status };
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .build()
+        .map_err(|e| fail(e.to_string()))?;
+    let mut solver =
+        DefaultSolver::new(&pm, &q, &a, &b, &cones, settings).map_err(|e| fail(e.to_string()))?;
+    solver.solve();
+    let sol = &solver.solution;
+    if !matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+        return Err(fail(format!("{:?}", sol.status)));
+    }
+    let mut k = Vec::with_capacity(nk);
+    let mut scale = 1.0;
+    for x in &sol.x[..nk] {
+        k.push(x / scale);
+        scale *= theta_s;
+    }
+    if k.iter().any(|v| !v.is_finite()) {
+        return Err(fail("non-finite solution".into()));
+    }
+    Ok((k, sol.obj_val, sol.solve_time))
+}
+
+/// `λ Ē⁺/Ē⁺₀ + (1−λ) P⁺/P⁺₀` of the spring `k` on the strides, evaluated sample by sample
+/// (independently of either LP).
+fn codesign_lp_objective(
+    strides: &[CodesignStride],
+    bases: &[Vec<f64>],
+    k: &[f64],
+    mix: f64,
+) -> f64 {
+    let ns = strides.len() as f64;
+    let power = |s: &CodesignStride, b: &[f64], i: usize, k: &[f64]| {
+        let th = s.theta_rad[i];
+        let poly: f64 = k.iter().rev().fold(0.0, |a, &c| a * th + c);
+        (b[i] + poly) * s.theta_velocity_rad_s[i]
+    };
+    let figures = |k: &[f64]| {
+        let (mut e, mut p) = (0.0, 0.0f64);
+        for (s, b) in strides.iter().zip(bases) {
+            for i in 0..s.len() {
+                let pi = power(s, b, i, k);
+                e += pi.max(0.0) * s.weights_s[i] / ns;
+                p = p.max(pi);
+            }
+        }
+        (e, p)
+    };
+    let (e0, p0) = figures(&[0.0]);
+    let (e, p) = figures(k);
+    mix * e / e0 + (1.0 - mix) * p / p0
+}
+
+#[test]
+fn shared_working_set_lp_reaches_the_old_codesign_lp_optimum() {
+    // Three Winter strides at different periods and masses, with and without the cable torque;
+    // every mix the co-design uses by default and mix 1 (energy only), degrees 1, 3 and 5. Same
+    // objective to 1e-6 (relative; measured ≤ 6e-8), evaluated independently on the returned
+    // springs, and the solvers' own objectives agree. Mix 0 (peak only, a degenerate min-max
+    // face) is looser for *both* LPs: they stop up to 1.5e-5 apart, either one lower (measured
+    // over these 12 cases), so it is held to 2e-5.
+    let strides = vec![
+        with_synthetic_et(winter(80.0, 1.25, 1000)).named("slow"),
+        with_synthetic_et(winter(80.0, 1.1, 1000)).named("mid"),
+        with_synthetic_et(winter(70.0, 0.95, 1000)).named("fast"),
+    ];
+    let mut mixes = DEFAULT_MIXES.to_vec();
+    mixes.extend([1.0, 0.0]);
+    for et in [false, true] {
+        let bases: Vec<Vec<f64>> = strides.iter().map(|s| s.base_torque(et)).collect();
+        for n in [1, 3] {
+            for deg in [1, 3, 5] {
+                for &mix in &mixes {
+                    let (ss, bb) = (&strides[..n], &bases[..n]);
+                    let (k_old, obj_old, _) = spring_lp_as_written(ss, bb, deg, mix).unwrap();
+                    let (k_new, obj_new, _) = spring_lp(ss, bb, deg, mix).unwrap();
+                    let j_old = codesign_lp_objective(ss, bb, &k_old, mix);
+                    let j_new = codesign_lp_objective(ss, bb, &k_new, mix);
+                    let tag = format!("et {et}, {n} strides, degree {deg}, mix {mix}");
+                    let tol = if mix == 0.0 { 2e-5 } else { 1e-6 };
+                    assert!(close(j_new, j_old, tol), "{tag}: new {j_new} vs old {j_old}");
+                    assert!(close(obj_new, obj_old, tol), "{tag}: {obj_new} vs {obj_old}");
+                    assert!(close(obj_new, j_new, 1e-6), "{tag}: LP {obj_new} vs eval {j_new}");
+                    // A spring with no epigraph slack: the no-spring point is never better.
+                    assert!(j_new <= 1.0 + 1e-9, "{tag}: {j_new}");
+                }
+            }
+        }
+    }
+}
+
 fn winter(mass: f64, stride: f64, n: usize) -> CodesignStride {
     let g = GaitCycle::winter1991().scaled_to(mass, stride).unwrap();
     CodesignStride::from_gait(&g, n, None).unwrap()

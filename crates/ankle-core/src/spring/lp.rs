@@ -14,6 +14,10 @@ pub(crate) enum Aggregate {
     Sum,
     /// `max_s λ_s J_s(k)` (an epigraph variable `z ≥ λ_s J_s`).
     Max,
+    /// `Σ_s λ_s w1 E⁺_s(k) + w2 max_s P⁺_s(k) + w3 max_s T_s(k)`: the energies summed with the
+    /// stride weights, one peak power and one peak torque over every stride (one `t_P`, one
+    /// `t_T` shared by all strides' epigraph rows). The co-design's objective.
+    SharedPeaks,
 }
 
 /// How the Eq 8 LP is handed to Clarabel (the default is the fast exact method; the
@@ -151,12 +155,22 @@ fn solve_sets(
 ) -> Result<([f64; MAX_DEGREE + 1], f64, u32, SolveStatus, usize, f64), OptimizeError> {
     let [w1, w2, w3] = w;
     let (use_e, use_p, use_t) = (w1 > 0.0, w2 > 0.0, w3 > 0.0);
-    // Variable layout: k' (nk), then per stride [e (|E|) | t_P | t_T], then z (Max only).
+    let shared = agg == Aggregate::SharedPeaks;
+    // Variable layout: k' (nk), [t_P | t_T] (SharedPeaks only), then per stride
+    // [e (|E|) | t_P | t_T] (t_P, t_T not with SharedPeaks), then z (Max only).
     let mut nvar = nk;
+    let (shared_tp, shared_tt) = (nvar, nvar + usize::from(use_p));
+    if shared {
+        nvar += usize::from(use_p) + usize::from(use_t);
+    }
     let mut offs = Vec::with_capacity(strides.len());
     for set in sets {
         let e0 = nvar;
         nvar += if use_e { set.energy.len() } else { 0 };
+        if shared {
+            offs.push((e0, shared_tp, shared_tt));
+            continue;
+        }
         let tp = nvar;
         nvar += usize::from(use_p);
         let tt = nvar;
@@ -197,8 +211,9 @@ fn solve_sets(
     for (s, (stride, set)) in strides.iter().zip(sets).enumerate() {
         let (e0, tp, tt) = offs[s];
         let lam = lambda[s];
-        // Objective coefficients of this stride's J_s (in q for Sum, in the z row for Max).
-        let ce = lam * w1 * stride.dt;
+        // Objective coefficients of this stride's J_s (in q for Sum and SharedPeaks, in the z
+        // row for Max); the energy's per sample (its quadrature weight).
+        let ce = |i: usize| lam * w1 * stride.energy_weight(i);
         let (cp, ct) = (lam * w2, lam * w3);
         if use_e {
             for (a, &i) in set.energy.iter().enumerate() {
@@ -226,9 +241,11 @@ fn solve_sets(
                 b.push(-td * wd);
                 m += 1;
             }
-            put(m, tp, -1.0, &mut rows, &mut cols);
-            b.push(0.0);
-            m += 1;
+            if !shared {
+                put(m, tp, -1.0, &mut rows, &mut cols);
+                b.push(0.0);
+                m += 1;
+            }
         }
         if use_t {
             for &i in &set.torque {
@@ -243,14 +260,21 @@ fn solve_sets(
                     m += 1;
                 }
             }
-            put(m, tt, -1.0, &mut rows, &mut cols);
-            b.push(0.0);
-            m += 1;
+            if !shared {
+                put(m, tt, -1.0, &mut rows, &mut cols);
+                b.push(0.0);
+                m += 1;
+            }
         }
         match agg {
-            Aggregate::Sum => {
+            Aggregate::Sum | Aggregate::SharedPeaks => {
                 if use_e {
-                    q[e0..e0 + set.energy.len()].iter_mut().for_each(|v| *v = ce);
+                    for (a, &i) in set.energy.iter().enumerate() {
+                        q[e0 + a] = ce(i);
+                    }
+                }
+                if shared {
+                    continue;
                 }
                 if use_p {
                     q[tp] = cp;
@@ -262,8 +286,8 @@ fn solve_sets(
             Aggregate::Max => {
                 // λ_s (w1 Δt Σ e + w2 t_P + w3 t_T) − z ≤ 0
                 if use_e {
-                    for a in 0..set.energy.len() {
-                        put(m, e0 + a, ce, &mut rows, &mut cols);
+                    for (a, &i) in set.energy.iter().enumerate() {
+                        put(m, e0 + a, ce(i), &mut rows, &mut cols);
                     }
                 }
                 if use_p {
@@ -275,6 +299,17 @@ fn solve_sets(
                 put(m, z, -1.0, &mut rows, &mut cols);
                 b.push(0.0);
                 m += 1;
+            }
+        }
+    }
+    if shared {
+        // One peak over every stride: t_P ≥ 0, t_T ≥ 0 once, costs w2 and w3.
+        for (on, t, c) in [(use_p, shared_tp, w2), (use_t, shared_tt, w3)] {
+            if on {
+                put(m, t, -1.0, &mut rows, &mut cols);
+                b.push(0.0);
+                m += 1;
+                q[t] = c;
             }
         }
     }
@@ -388,13 +423,26 @@ pub(crate) fn solve(
     let mut solves = 1;
     // 2. The initial working set from the coarse optimum; the skeleton stays in the power and
     //    torque sets (cheap rows that keep k bounded), the energy set is rebuilt.
-    let mut ta = Vec::new();
-    let mut pa = Vec::new();
-    for (stride, set) in strides.iter().zip(sets.iter_mut()) {
-        evaluate(stride, &x, theta_s, nk, &mut ta, &mut pa);
+    let shared = agg == Aggregate::SharedPeaks;
+    let mut evals: Vec<(Vec<f64>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); strides.len()];
+    for (stride, (ta, pa)) in strides.iter().zip(evals.iter_mut()) {
+        evaluate(stride, &x, theta_s, nk, ta, pa);
+    }
+    // With shared peaks only the samples near the peak over every stride can be active.
+    let fold_all =
+        |f: &dyn Fn(&(Vec<f64>, Vec<f64>)) -> f64| evals.iter().map(f).fold(0.0_f64, f64::max);
+    let all_ppeak = fold_all(&|(_, pa)| pa.iter().fold(0.0_f64, |a, &v| a.max(v)));
+    let all_tpeak = fold_all(&|(ta, _)| ta.iter().fold(0.0_f64, |a, v| a.max(v.abs())));
+    for ((stride, set), (ta, pa)) in strides.iter().zip(sets.iter_mut()).zip(&evals) {
         let pscale = pa.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-        let tpeak = ta.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-        let ppeak = pa.iter().fold(0.0_f64, |a, &v| a.max(v));
+        let (ppeak, tpeak) = if shared {
+            (all_ppeak, all_tpeak)
+        } else {
+            (
+                pa.iter().fold(0.0_f64, |a, &v| a.max(v)),
+                ta.iter().fold(0.0_f64, |a, v| a.max(v.abs())),
+            )
+        };
         let keep_power = set.power.clone();
         let keep_torque = set.torque.clone();
         *set = Sets::empty(stride.len());
@@ -425,12 +473,27 @@ pub(crate) fn solve(
         time += r.5;
         solves += 1;
         let mut added = false;
-        for (stride, set) in strides.iter().zip(sets.iter_mut()) {
-            evaluate(stride, &x, theta_s, nk, &mut ta, &mut pa);
+        for (stride, (ta, pa)) in strides.iter().zip(evals.iter_mut()) {
+            evaluate(stride, &x, theta_s, nk, ta, pa);
+        }
+        // The peaks the LP's epigraphs hold: each stride's own, or (shared) the largest.
+        let set_peaks = |(ta, pa): &(Vec<f64>, Vec<f64>), set: &Sets| {
+            (
+                set.power.iter().fold(0.0_f64, |a, &i| a.max(pa[i])),
+                set.torque.iter().fold(0.0_f64, |a, &i| a.max(ta[i].abs())),
+            )
+        };
+        let (mut all_ppeak, mut all_tpeak) = (0.0_f64, 0.0_f64);
+        for (e, set) in evals.iter().zip(&sets) {
+            let (p, t) = set_peaks(e, set);
+            all_ppeak = all_ppeak.max(p);
+            all_tpeak = all_tpeak.max(t);
+        }
+        for ((stride, set), e) in strides.iter().zip(sets.iter_mut()).zip(&evals) {
+            let (ta, pa) = e;
             let pscale = pa.iter().fold(0.0_f64, |a, v| a.max(v.abs())).max(f64::MIN_POSITIVE);
             let tscale = ta.iter().fold(0.0_f64, |a, v| a.max(v.abs())).max(f64::MIN_POSITIVE);
-            let ppeak = set.power.iter().fold(0.0_f64, |a, &i| a.max(pa[i]));
-            let tpeak = set.torque.iter().fold(0.0_f64, |a, &i| a.max(ta[i].abs()));
+            let (ppeak, tpeak) = if shared { (all_ppeak, all_tpeak) } else { set_peaks(e, set) };
             for i in 0..stride.len() {
                 if w[0] > 0.0 && !set.in_energy[i] && pa[i] > VIOLATION * pscale {
                     added |= set.add_energy(i);
