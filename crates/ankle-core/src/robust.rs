@@ -151,12 +151,13 @@ pub struct StrideReport {
     pub metrics: SpringMetrics,
     /// `J_s(k_robust)`, Eq 8 on this stride.
     pub objective: f64,
-    /// `J_s*`, this stride's own optimum (same degree and weights).
+    /// `J_s*`, this stride's own optimum (same degree and weights); NaN when not solved
+    /// ([`RobustOptions::own_optima`]).
     pub own_optimum: f64,
-    /// The own optimum's spring, in the same aligned angle.
+    /// The own optimum's spring, in the same aligned angle (the shared spring when not solved).
     pub own_spring: ParallelSpring,
     /// `J_s(k_robust)/J_s* − 1` (0 when `J_s* = 0` and `J_s(k_robust) = 0`, +∞ when only the
-    /// former is 0).
+    /// former is 0, NaN when `J_s*` was not solved).
     pub price_of_robustness: f64,
 }
 
@@ -189,9 +190,34 @@ struct Owned {
     offset: f64,
 }
 
+/// What [`optimize_robust_with`] computes besides the shared spring.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RobustOptions {
+    /// The LP method (shared spring and own optima).
+    pub solve: SolveOptions,
+    /// Solve each stride's own optimum `J_s*` (one more LP per stride) for the price of
+    /// robustness. `false` (for loops that need only the shared spring): each report's
+    /// `own_optimum` and `price_of_robustness` are NaN and its `own_spring` is the shared spring;
+    /// the shared spring, its metrics and objective are the same as with `true`.
+    pub own_optima: bool,
+}
+
+impl Default for RobustOptions {
+    fn default() -> Self {
+        Self { solve: SolveOptions::FAST, own_optima: true }
+    }
+}
+
+impl StrideReport {
+    /// Whether this stride's own optimum was solved (see [`RobustOptions::own_optima`]).
+    pub fn has_own_optimum(&self) -> bool {
+        !self.own_optimum.is_nan()
+    }
+}
+
 /// The robust spring of degree `degree` over `strides` (see the module docs). `stride_weights`
 /// `None` means 1 for every stride. `options` chooses the LP method (the default is the fast
-/// exact one).
+/// exact one). Each stride's own optimum is solved too ([`optimize_robust_with`] can skip it).
 pub fn optimize_robust(
     strides: &[Stride<'_>],
     stride_weights: Option<&[f64]>,
@@ -201,6 +227,22 @@ pub fn optimize_robust(
     weights: [f64; 3],
     options: SolveOptions,
 ) -> Result<RobustOptimum, RobustError> {
+    let opts = RobustOptions { solve: options, own_optima: true };
+    optimize_robust_with(strides, stride_weights, objective, zero, degree, weights, opts)
+}
+
+/// [`optimize_robust`] with [`RobustOptions`]: `own_optima: false` skips the per-stride own
+/// optima (S fewer LPs).
+pub fn optimize_robust_with(
+    strides: &[Stride<'_>],
+    stride_weights: Option<&[f64]>,
+    objective: RobustObjective,
+    zero: &AngleZero,
+    degree: usize,
+    weights: [f64; 3],
+    robust_options: RobustOptions,
+) -> Result<RobustOptimum, RobustError> {
+    let options = robust_options.solve;
     if strides.is_empty() {
         return Err(RobustError::NoStrides);
     }
@@ -277,10 +319,17 @@ pub fn optimize_robust(
     for (index, (s, o)) in aligned.iter().zip(&owned).enumerate() {
         let m = spring::metrics(s, &shared);
         let j = m.objective(weights);
-        let own = spring::optimize_with(s, degree, weights, options)
-            .map_err(|source| RobustError::Stride { index, source })?;
-        let price = if own.objective > 0.0 {
-            j / own.objective - 1.0
+        let (own_objective, own_spring) = if robust_options.own_optima {
+            let own = spring::optimize_with(s, degree, weights, options)
+                .map_err(|source| RobustError::Stride { index, source })?;
+            (own.objective, own.spring)
+        } else {
+            (f64::NAN, shared)
+        };
+        let price = if own_objective.is_nan() {
+            f64::NAN
+        } else if own_objective > 0.0 {
+            j / own_objective - 1.0
         } else if j > 0.0 {
             f64::INFINITY
         } else {
@@ -291,8 +340,8 @@ pub fn optimize_robust(
             weight: lambda[index],
             metrics: m,
             objective: j,
-            own_optimum: own.objective,
-            own_spring: own.spring,
+            own_optimum: own_objective,
+            own_spring,
             price_of_robustness: price,
         });
     }
@@ -744,6 +793,47 @@ mod tests {
                 );
                 assert!(s.price_of_robustness >= -1e-6);
             }
+        }
+    }
+
+    #[test]
+    fn skipping_the_own_optima_keeps_the_shared_spring_and_reports_them_as_nan() {
+        let all = moore();
+        let group = subject(&all, 7);
+        let strides: Vec<Stride<'_>> = group.iter().map(|t| t.stride().unwrap()).collect();
+        for kind in [RobustObjective::WorstCase, RobustObjective::WeightedSum] {
+            let run = |own_optima| {
+                let opts = RobustOptions { solve: SolveOptions::FAST, own_optima };
+                let z = &AngleZero::HeelStrike;
+                optimize_robust_with(&strides, None, kind, z, 3, [1.0, 1.0, 1.0], opts).unwrap()
+            };
+            let (full, lean) = (run(true), run(false));
+            // The shared solve is deterministic: the same spring, bit for bit, and so the same
+            // per-stride objectives and metrics.
+            assert_eq!(full.spring, lean.spring);
+            assert_eq!(full.objective, lean.objective);
+            for (f, l) in full.strides.iter().zip(&lean.strides) {
+                assert_eq!(f.objective, l.objective);
+                assert_eq!(f.metrics, l.metrics);
+                assert!(f.has_own_optimum() && !l.has_own_optimum());
+                assert!(l.own_optimum.is_nan() && l.price_of_robustness.is_nan());
+                assert_eq!(l.own_spring, lean.spring);
+                // With them: J_s ≥ J_s* (the own optimum is the minimum of J_s).
+                assert!(f.objective >= f.own_optimum * (1.0 - 1e-6));
+            }
+            // The default entry point is the `own_optima: true` one (all but the timing).
+            let mut dflt = optimize_robust(
+                &strides,
+                None,
+                kind,
+                &AngleZero::HeelStrike,
+                3,
+                [1.0, 1.0, 1.0],
+                SolveOptions::FAST,
+            )
+            .unwrap();
+            dflt.solve_time_s = full.solve_time_s;
+            assert!(dflt == full, "optimize_robust differs from own_optima: true");
         }
     }
 }
