@@ -428,6 +428,10 @@ pub struct CodesignOptions {
     pub objective: Objective,
     /// The cam checked for each spring.
     pub cam: CamDesign,
+    /// How the spring LPs are solved: [`SolveOptions::FAST`] (the default: working set, lean
+    /// settings) or [`SolveOptions::REFERENCE`] (every sample in every epigraph, Clarabel's
+    /// defaults); the same optimum to 1e-6.
+    pub spring_lp: SolveOptions,
 }
 
 impl Default for CodesignOptions {
@@ -447,6 +451,7 @@ impl Default for CodesignOptions {
             refine_levels: DEFAULT_REFINE_LEVELS,
             objective: Objective::Balanced,
             cam: CamDesign::default(),
+            spring_lp: SolveOptions::FAST,
         }
     }
 }
@@ -769,6 +774,7 @@ fn better(a: (bool, f64, f64), b: (bool, f64, f64)) -> bool {
 /// `λ/Ē⁺₀` on the per-sample quadrature weights, stride weights `1/S`, one shared peak with
 /// weight `(1−λ)/P⁺₀` and no torque term ([`Aggregate::SharedPeaks`]), solved by its
 /// working-set method ([`SolveOptions::FAST`]). Returns `(k, objective, Clarabel time)`.
+#[cfg(test)]
 fn spring_lp(
     strides: &[CodesignStride],
     bases: &[Vec<f64>],
@@ -929,7 +935,7 @@ pub fn codesign(
         let bases: Vec<Vec<f64>> = strides.iter().map(|s| s.base_torque(et)).collect();
         for &deg in &opts.degrees {
             for &mix in &opts.mixes {
-                let (k_lp, obj, t) = spring_lp(strides, &bases, deg, mix)?;
+                let (k_lp, obj, t) = spring_lp_with(strides, &bases, deg, mix, opts.spring_lp)?;
                 for &scale in &opts.spring_scales {
                     let k: Vec<f64> = k_lp.iter().map(|v| v * scale).collect();
                     let cam = Cam::new(

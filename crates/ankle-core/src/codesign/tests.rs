@@ -516,3 +516,76 @@ fn bad_options_are_refused_naming_the_field() {
 fn err_of(r: Result<CodesignResult, CodesignError>) -> String {
     r.unwrap_err().to_string()
 }
+
+/// Wall time of the co-design's spring LP by method (`cargo test --release -p ankle-core --lib
+/// spring_lp_time_by_method -- --ignored --nocapture`): three 1000-sample strides, degree 3, the
+/// default mixes; best of 5 per LP.
+#[test]
+#[ignore = "timing, run in release by hand"]
+fn spring_lp_time_by_method() {
+    let strides = vec![
+        winter(80.0, 1.25, 1000).named("slow"),
+        winter(80.0, 1.1, 1000).named("mid"),
+        winter(70.0, 0.95, 1000).named("fast"),
+    ];
+    let bases: Vec<Vec<f64>> = strides.iter().map(|s| s.base_torque(false)).collect();
+    let best = |f: &dyn Fn() -> f64| {
+        (0..5)
+            .map(|_| {
+                let t = std::time::Instant::now();
+                std::hint::black_box(f());
+                t.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let methods = [
+        ("as written (before)", None),
+        ("shared, reference", Some(SolveOptions::REFERENCE)),
+        ("shared, lean only", Some(SolveOptions { working_set: false, lean_settings: true })),
+        (
+            "shared, working set only",
+            Some(SolveOptions { working_set: true, lean_settings: false }),
+        ),
+        ("shared, FAST", Some(SolveOptions::FAST)),
+    ];
+    for (name, opts) in methods {
+        let mut total = 0.0;
+        for &mix in &DEFAULT_MIXES {
+            total += best(&|| match opts {
+                None => spring_lp_as_written(&strides, &bases, 3, mix).unwrap().1,
+                Some(o) => spring_lp_with(&strides, &bases, 3, mix, o).unwrap().1,
+            });
+        }
+        eprintln!("{name:28} {:8.2} ms per LP", 1e3 * total / DEFAULT_MIXES.len() as f64);
+    }
+    // The whole search (default options; the synthetic cable torque, so ET both: 10 LPs),
+    // old LP method against the new, best of 3 each, alternating.
+    let et: Vec<CodesignStride> = strides.into_iter().map(with_synthetic_et).collect();
+    let mut best_of = [(f64::INFINITY, 0.0); 2];
+    for _ in 0..3 {
+        for (slot, lp) in [SolveOptions::REFERENCE, SolveOptions::FAST].into_iter().enumerate() {
+            let o = CodesignOptions { spring_lp: lp, ..Default::default() };
+            let t = std::time::Instant::now();
+            let r = codesign(&et, &o, &mut |_, _| {}).unwrap();
+            let wall = t.elapsed().as_secs_f64();
+            let mut lp_s = 0.0;
+            for (i, c) in r.springs.iter().enumerate() {
+                // One LP per (degree, mix, ET): the scales repeat its time.
+                if i == 0 || r.springs[i - 1].mix != c.mix || r.springs[i - 1].et != c.et {
+                    lp_s += c.solve_time_s;
+                }
+            }
+            if wall < best_of[slot].0 {
+                best_of[slot] = (wall, lp_s);
+            }
+        }
+    }
+    for (name, (wall, lp_s)) in ["whole search, old LP", "whole search, new LP"].iter().zip(best_of)
+    {
+        eprintln!(
+            "{name:28} {:8.1} ms, of which spring LPs (Clarabel) {:7.1} ms",
+            1e3 * wall,
+            1e3 * lp_s
+        );
+    }
+}
