@@ -193,7 +193,7 @@ impl CodesignResult {
         self.inner.evaluations
     }
     /// The parallel-spring candidates: one dict each (degree, mix, scale, et, coefficients in N·m/radⁱ,
-    /// lp_objective, cam_c_m2 or None, cam_error or None).
+    /// lp_objective, solve_time_s (the LP's Clarabel time, s), cam_c_m2 or None, cam_error or None).
     #[getter]
     fn springs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let l = PyList::empty(py);
@@ -205,6 +205,7 @@ impl CodesignResult {
             d.set_item("et", s.et)?;
             d.set_item("coefficients", readonly_vec(py, s.coefficients.clone()))?;
             d.set_item("lp_objective", s.lp_objective)?;
+            d.set_item("solve_time_s", s.solve_time_s)?;
             d.set_item("cam_c_m2", s.cam_c_m2.as_ref().ok().copied())?;
             d.set_item("cam_error", s.cam_c_m2.as_ref().err().cloned())?;
             l.append(d)?;

@@ -261,3 +261,71 @@ def test_every_function_draws_on_the_axes_it_is_given_and_names_the_units() -> N
     assert plot.cam_profile(cam, n=61, fig=fig) is fig and len(fig.axes) == 3
     for a in fig.axes:
         assert unit.search(a.get_xlabel()) and unit.search(a.get_ylabel()), (a.get_xlabel(), a.get_ylabel())
+
+
+# ------------------------------------------------------------------ co-design and robust spring
+
+
+def _small_codesign(**kw):
+    g = GaitCycle.winter1991().scaled(mass_kg=50.0, stride_s=2.0)
+    opts = dict(samples=200, degrees=[2], mixes=[0.5], spring_scales=[1.0], drives=["ec4pole30_86"], coarse=4, refine_levels=2)
+    return pyankle.codesign([g], **{**opts, **kw})
+
+
+def test_pareto_draws_every_design_by_class_the_front_and_the_chosen_point() -> None:
+    r = _small_codesign(et="off")
+    assert r.chosen is not None and len(r.pareto) >= 2
+    fig, given = plt.subplots()
+    ax = plot.pareto(r, ax=given)
+    assert ax is given
+    e, p, feas, cls = r.energy_j, r.peak_power_w, r.feasible, np.asarray(r.class_index)
+    present = [i for i in range(len(r.class_names)) if (cls == i).any()]
+    assert len(ax.collections) == len(present)
+    drawn = 0
+    for coll, i in zip(ax.collections, present):
+        sel = cls == i
+        np.testing.assert_array_equal(coll.get_offsets(), np.column_stack([e[sel], p[sel]]))
+        assert coll.get_label().startswith(r.class_names[i])
+        # Filled exactly where feasible (hollow: face alpha 0).
+        face_alpha = coll.get_facecolors()[:, 3]
+        np.testing.assert_array_equal(face_alpha > 0, feas[sel])
+        drawn += int(sel.sum())
+    assert drawn == r.n_designs
+    front, chosen = ax.lines[0], ax.lines[1]
+    np.testing.assert_array_equal(front.get_xdata(), e[r.pareto])
+    np.testing.assert_array_equal(front.get_ydata(), p[r.pareto])
+    assert list(chosen.get_xdata()) == [e[r.chosen]] and list(chosen.get_ydata()) == [p[r.chosen]]
+    assert chosen.get_label().startswith("chosen")
+    assert ax.get_xlabel() == "electrical energy per stride (J)" and ax.get_ylabel() == "peak electrical power (W)"
+    # feasible_only drops exactly the infeasible designs.
+    ax2 = plot.pareto(r, feasible_only=True)
+    assert sum(len(c.get_offsets()) for c in ax2.collections) == int(feas.sum())
+
+
+def test_pareto_marks_the_least_violation_when_nothing_is_feasible() -> None:
+    g = GaitCycle.winter1991().scaled(mass_kg=80.0, stride_s=1.0)
+    r = pyankle.codesign([g], samples=200, degrees=[2], mixes=[0.5], spring_scales=[1.0], drives=["ec4pole30_86"],
+                         coarse=3, refine_levels=1, et="off")
+    assert r.chosen is None
+    ax = plot.pareto(r)
+    assert len(ax.lines[0].get_xdata()) == 0
+    j = r.least_violation
+    assert list(ax.lines[1].get_xdata()) == [r.energy_j[j]] and "least violation" in ax.lines[1].get_label()
+
+
+def test_robust_spring_draws_each_strides_objective_own_optimum_and_price() -> None:
+    gaits = [pyankle.datasets.load("moore2015", speed_m_s=v, subject_id=7) for v in (0.8, 1.2, 1.6)]
+    r = pyankle.robust_parallel_spring(gaits, degree=3)
+    fig, given = plt.subplots()
+    ax = plot.robust_spring(r, ax=given)
+    assert ax is given
+    shared, own = ax.containers[0], ax.containers[1]
+    np.testing.assert_array_equal([b.get_height() for b in shared], r.stride_objective)
+    np.testing.assert_array_equal([b.get_height() for b in own], r.own_optimum)
+    # The price labels are the API's price, in %, and follow J/J* − 1 from the bars themselves.
+    texts = [t.get_text() for t in ax.texts]
+    assert texts == [f"{100 * v:+.0f} %" for v in r.price_of_robustness]
+    heights = np.array([b.get_height() for b in shared]) / np.array([b.get_height() for b in own]) - 1
+    assert texts == [f"{100 * v:+.0f} %" for v in heights]
+    assert [t.get_text() for t in ax.get_xticklabels()] == list(r.labels)
+    assert "(J, W, N·m)" in ax.get_ylabel()

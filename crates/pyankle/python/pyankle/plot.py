@@ -3,7 +3,8 @@
 Each function takes the objects the API already returns (a :class:`~pyankle.GaitCycle`, a
 :class:`~pyankle.SpringOptimum`, a :class:`~pyankle.MaccepaStride`, a
 :class:`~pyankle.DesignSearch`, an :class:`~pyankle.EnergyTransfer`, a :class:`~pyankle.Cam`, the
-dict of :meth:`GaitStateMachine.run <pyankle.GaitStateMachine.run>` or a :class:`~pyankle.Log`),
+dict of :meth:`GaitStateMachine.run <pyankle.GaitStateMachine.run>`, a :class:`~pyankle.Log`, a
+:class:`~pyankle.CodesignResult` or a :class:`~pyankle.RobustSpring`),
 draws on the ``ax=`` (or ``fig=``) it is given or on a new figure, and returns the matplotlib
 Axes (or Figure, for the multi-panel cam profile). Nothing here calls ``show()`` or chooses a
 backend: the caller does.
@@ -26,7 +27,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from . import Cam, DesignSearch, EnergyTransfer, GaitCycle, Log, MaccepaStride
+    from . import Cam, CodesignResult, DesignSearch, EnergyTransfer, GaitCycle, Log, MaccepaStride, RobustSpring
 
 __all__ = [
     "torque_angle",
@@ -35,6 +36,8 @@ __all__ = [
     "cam_profile",
     "cam_design_map",
     "state_timeline",
+    "pareto",
+    "robust_spring",
     "GAIT_STATES",
 ]
 
@@ -437,4 +440,85 @@ def state_timeline(
     ax.set_xlabel("time (s)")
     ax.set_ylabel("gait state / lock command")
     ax.legend(loc="upper right", fontsize="x-small", ncol=2)
+    return ax
+
+
+# ---------------------------------------------------------------------------------- co-design
+
+
+def pareto(
+    result: "CodesignResult",
+    *,
+    feasible_only: bool = False,
+    ax: "Optional[Axes]" = None,
+) -> "Axes":
+    """The co-design's designs in the (energy J per stride, peak electrical power W) plane.
+
+    One scatter per device class (``ax.collections[i]``, in the order of
+    ``result.class_names``, classes without designs skipped; label = the class name and its
+    count), each point one evaluated design ``(result.energy_j, result.peak_power_w)``: filled
+    if feasible, hollow if not (``feasible_only=True`` leaves the infeasible ones out). Then
+    ``ax.lines[0]``: the Pareto front (``result.pareto``, feasible and non-dominated, by rising
+    peak power; empty when nothing is feasible) and ``ax.lines[1]``: the chosen design
+    (``result.chosen``), or, when nothing is feasible, the least violating one
+    (``result.least_violation``), as named in its label. Energies and powers unconverted: J
+    per stride (the mean over the strides) and W (the largest over them)."""
+    from matplotlib.colors import to_rgba
+
+    ax = _axes(ax)
+    e = np.asarray(result.energy_j, dtype=float)
+    p = np.asarray(result.peak_power_w, dtype=float)
+    feas = np.asarray(result.feasible, dtype=bool)
+    cls = np.asarray(result.class_index)
+    colors = ["tab:gray", "tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown"]
+    for i, name in enumerate(result.class_names):
+        sel = (cls == i) & (feas | (not feasible_only))
+        if not sel.any():
+            continue
+        c = colors[i % len(colors)]
+        face = [to_rgba(c, 0.7) if f else (0.0, 0.0, 0.0, 0.0) for f in feas[sel]]
+        ax.scatter(e[sel], p[sel], s=12, facecolors=face, edgecolors=[to_rgba(c, 0.8)], linewidths=0.6,
+                   label=f"{name} ({int(sel.sum())})")
+    front = np.asarray(result.pareto, dtype=int)
+    ax.plot(e[front], p[front], "k-", lw=1.5, marker=".", label=f"Pareto front ({front.size} feasible)")
+    if result.chosen is not None:
+        j, what = int(result.chosen), "chosen"
+    else:
+        j, what = int(result.least_violation), "least violation (nothing feasible)"
+    ax.plot([e[j]], [p[j]], "r*", ms=14, mec="k",
+            label=f"{what}: {p[j]:.0f} W, {e[j]:.1f} J ({result.objective_name})")
+    ax.set_xlabel("electrical energy per stride (J)")
+    ax.set_ylabel("peak electrical power (W)")
+    ax.legend(loc="upper right", fontsize="x-small")
+    return ax
+
+
+# ---------------------------------------------------------------------------------- robust spring
+
+
+def robust_spring(
+    result: "RobustSpring",
+    *,
+    ax: "Optional[Axes]" = None,
+) -> "Axes":
+    """The price of robustness by stride: for each stride (x, its label), two bars, the shared
+    spring's Eq 8 objective ``result.stride_objective`` (``ax.containers[0]``) and the stride's
+    own optimum ``result.own_optimum`` (``ax.containers[1]``), and above the first the price
+    ``result.price_of_robustness`` in % (``ax.texts``, ``"+46 %"``). The objective is Eq 8's
+    ``w1 E⁺ + w2 P⁺ + w3 T_peak``: a weighted sum of J, W and N·m (J/kg, W/kg, N·m/kg for per-kg
+    strides), as the y label says with the weights."""
+    ax = _axes(ax)
+    j = np.asarray(result.stride_objective, dtype=float)
+    own = np.asarray(result.own_optimum, dtype=float)
+    price = np.asarray(result.price_of_robustness, dtype=float)
+    x = np.arange(j.size, dtype=float)
+    w = 0.38
+    shared = ax.bar(x - w / 2, j, w, color="tab:blue", label=f"shared spring ({result.objective_kind})")
+    ax.bar(x + w / 2, own, w, color="tab:gray", label="own optimum")
+    ax.bar_label(shared, labels=["" if not np.isfinite(v) else f"{100 * v:+.0f} %" for v in price], fontsize="x-small")
+    ax.set_xticks(x, list(result.labels), rotation=30 if j.size > 4 else 0, ha="right" if j.size > 4 else "center")
+    w1, w2, w3 = result.weights
+    ax.set_xlabel("stride")
+    ax.set_ylabel(f"Eq 8 objective {w1:g} E⁺ + {w2:g} P⁺ + {w3:g} T (J, W, N·m)")
+    ax.legend(loc="upper left", fontsize="small")
     return ax
