@@ -40,6 +40,18 @@
 //!   convex piecewise-linear in `k` (Realmuto's Eq 8 with its epigraph LP), and so is their
 //!   weighted sum over several strides. That is the inner problem solved here (Clarabel), for a
 //!   set of mixes `λ`: `min λ Ē⁺/Ē⁺₀ + (1−λ) P⁺/P⁺₀` (normalised by the spring-less values).
+//!   It is the spring module's multi-stride Eq 8 LP (one builder, [`crate::spring`]'s
+//!   "Solving it fast") with one peak epigraph shared by every stride and the energy on each
+//!   sample's quadrature weight, solved by its working-set method ([`CodesignOptions::spring_lp`],
+//!   default [`SolveOptions::FAST`]). Against the LP as first written here (every sample in every
+//!   epigraph, Clarabel's defaults), same objective to 1e-6 on every default mix (measured
+//!   ≤ 6e-8; at mix 0, peak only, both stop up to 1.5e-5 apart) and, on three 1000-sample
+//!   strides at degree 3 (release, shared 2-core machine, best of 5, `cargo test --release -p
+//!   ankle-core --lib spring_lp_time_by_method -- --ignored --nocapture`): 101–160 ms → 62–91 ms
+//!   per LP (1.6–1.8×; the working set alone 1.2–1.6×, the lean settings alone 1.4×). The
+//!   search's time is not the LPs': a default search with ET (10 LPs) took 7.32 s → 7.11 s, of
+//!   which the LPs 1.01 s → 0.52 s; the rest is the MACCEPA tracking and the motor model over the
+//!   grid and compass points (every design × 3 drives).
 //! * It is **not** the motor's electrical objective: copper losses `R I²` are convex in `T` only
 //!   without the rotor-inertia term (with it, `(τ_L(T) + J N θ̈)²` has a concave kink where `T`
 //!   changes sign and the inertia torque opposes it), and `max(P_e, 0)` of a non-convex function
@@ -96,6 +108,21 @@
 //! least violation is 0.156, RMS current). Winter 1991 at 80 kg, 1 s, with ET: the least
 //! violation is PEA + MACCEPA + ET on the EC-4pole 14:1, 226 W and 29.8 J against the same
 //! drive's direct 1327 W / 161 J, still 45 % over the RMS current.
+//!
+//! **MACCEPA peaks of kilowatts with ET (Winter, 80 kg, 1 s)** are not the cable torque's
+//! sampling: knee-core's `ankle_et_torque_nm` is smooth on the co-design's samples (its largest
+//! sample-to-sample step × n is 1543–1556 N·m per stride for n = 500–4000, the same as T_d's
+//! near release at 65 %), and the best design's figures do not move with n (500–2000). What
+//! moves is the peak of soft, lightly pretensioned settings: with ET, 50 kN/m at 10 mm gives
+//! 1890 W at 1000 samples and 3361 W at 4000, 100 kN/m at 5 mm 1435 → 3248 W (without ET
+//! 1427 and 1318 W at both), while ≥ 200 kN/m at 5 mm or ≥ 100 kN/m at ≥ 10 mm agree to 1 W;
+//! P = 0 grows ~100× from 1000 to 4000 samples with and without ET. Every sample is within
+//! reach. A peak that grows with the sample count is not converged: the lever's acceleration
+//! (the spline derivative of `φ̇`, into the rotor-inertia torque) where the ET-relieved actuator
+//! torque is near zero on a MACCEPA whose stiffness there is low. Such points are real
+//! evaluations of the model at that resolution, reported as infeasible (speed, voltage); they
+//! are not the optimum. (Check: `pyankle.codesign([winter80], samples=n,
+//! degrees=[], drives=["ec4pole30_14"], coarse=5, refine_levels=0)` for n = 1000, 4000.)
 
 use crate::cam::{Cam, CamError, CamLimits, CurvatureForm, smallest_cam_constant};
 use crate::gait::GaitCycle;

@@ -192,8 +192,9 @@ impl CodesignResult {
     fn evaluations(&self) -> usize {
         self.inner.evaluations
     }
-    /// The parallel-spring candidates: one dict each (degree, mix, scale, et, coefficients in N·m/radⁱ,
-    /// lp_objective, solve_time_s (the LP's Clarabel time, s), cam_c_m2 or None, cam_error or None).
+    /// The parallel-spring candidates: one dict each (degree, mix, scale, et, coefficients in
+    /// N·m/radⁱ, lp_objective, solve_time_s (the LP's Clarabel time, s), cam_c_m2 or None,
+    /// cam_error or None).
     #[getter]
     fn springs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let l = PyList::empty(py);

@@ -155,7 +155,7 @@ fn shared_working_set_lp_reaches_the_old_codesign_lp_optimum() {
     // springs, and the solvers' own objectives agree. Mix 0 (peak only, a degenerate min-max
     // face) is looser for *both* LPs: they stop up to 1.5e-5 apart, either one lower (measured
     // over these 12 cases), so it is held to 2e-5.
-    let strides = vec![
+    let strides = [
         with_synthetic_et(winter(80.0, 1.25, 1000)).named("slow"),
         with_synthetic_et(winter(80.0, 1.1, 1000)).named("mid"),
         with_synthetic_et(winter(70.0, 0.95, 1000)).named("fast"),

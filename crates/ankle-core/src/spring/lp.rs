@@ -429,10 +429,12 @@ pub(crate) fn solve(
         evaluate(stride, &x, theta_s, nk, ta, pa);
     }
     // With shared peaks only the samples near the peak over every stride can be active.
-    let fold_all =
-        |f: &dyn Fn(&(Vec<f64>, Vec<f64>)) -> f64| evals.iter().map(f).fold(0.0_f64, f64::max);
-    let all_ppeak = fold_all(&|(_, pa)| pa.iter().fold(0.0_f64, |a, &v| a.max(v)));
-    let all_tpeak = fold_all(&|(ta, _)| ta.iter().fold(0.0_f64, |a, v| a.max(v.abs())));
+    let mut all_ppeak = 0.0_f64;
+    let mut all_tpeak = 0.0_f64;
+    for (ta, pa) in &evals {
+        all_ppeak = pa.iter().fold(all_ppeak, |a, &v| a.max(v));
+        all_tpeak = ta.iter().fold(all_tpeak, |a, v| a.max(v.abs()));
+    }
     for ((stride, set), (ta, pa)) in strides.iter().zip(sets.iter_mut()).zip(&evals) {
         let pscale = pa.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
         let (ppeak, tpeak) = if shared {
