@@ -117,9 +117,12 @@
 //! 1890 W at 1000 samples and 3361 W at 4000, 100 kN/m at 5 mm 1435 → 3248 W (without ET
 //! 1427 and 1318 W at both), while ≥ 200 kN/m at 5 mm or ≥ 100 kN/m at ≥ 10 mm agree to 1 W;
 //! P = 0 grows ~100× from 1000 to 4000 samples with and without ET. Every sample is within
-//! reach. A peak that grows with the sample count is not converged: the lever's acceleration
-//! (the spline derivative of `φ̇`, into the rotor-inertia torque) where the ET-relieved actuator
-//! torque is near zero on a MACCEPA whose stiffness there is low. Such points are real
+//! reach. A peak that grows with the sample count is not converged, and it is the lever's
+//! acceleration: at 50 kN/m, 10 mm with ET the output's peak power (237.5 → 238.7 W), peak motor
+//! speed (2733 → 2735 rad/s) and peak voltage (38.2 V) converge from 1000 to 4000 samples while
+//! the peak current grows (177 → 194 A) with the electrical peak: `φ̇` turns so sharply where
+//! the ET-relieved actuator torque is near zero on a soft MACCEPA that `φ̈` (the spline
+//! derivative of `φ̇`, into the rotor-inertia torque) grows with the resolution. Such points are real
 //! evaluations of the model at that resolution, reported as infeasible (speed, voltage); they
 //! are not the optimum. (Check: `pyankle.codesign([winter80], samples=n,
 //! degrees=[], drives=["ec4pole30_14"], coarse=5, refine_levels=0)` for n = 1000, 4000.)
