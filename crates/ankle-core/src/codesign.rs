@@ -40,6 +40,18 @@
 //!   convex piecewise-linear in `k` (Realmuto's Eq 8 with its epigraph LP), and so is their
 //!   weighted sum over several strides. That is the inner problem solved here (Clarabel), for a
 //!   set of mixes `λ`: `min λ Ē⁺/Ē⁺₀ + (1−λ) P⁺/P⁺₀` (normalised by the spring-less values).
+//!   It is the spring module's multi-stride Eq 8 LP (one builder, [`crate::spring`]'s
+//!   "Solving it fast") with one peak epigraph shared by every stride and the energy on each
+//!   sample's quadrature weight, solved by its working-set method ([`CodesignOptions::spring_lp`],
+//!   default [`SolveOptions::FAST`]). Against the LP as first written here (every sample in every
+//!   epigraph, Clarabel's defaults), same objective to 1e-6 on every default mix (measured
+//!   ≤ 6e-8; at mix 0, peak only, both stop up to 1.5e-5 apart) and, on three 1000-sample
+//!   strides at degree 3 (release, shared 2-core machine, best of 5, `cargo test --release -p
+//!   ankle-core --lib spring_lp_time_by_method -- --ignored --nocapture`): 101–160 ms → 62–91 ms
+//!   per LP (1.6–1.8×; the working set alone 1.2–1.6×, the lean settings alone 1.4×). The
+//!   search's time is not the LPs': a default search with ET (10 LPs) took 7.32 s → 7.11 s, of
+//!   which the LPs 1.01 s → 0.52 s; the rest is the MACCEPA tracking and the motor model over the
+//!   grid and compass points (every design × 3 drives).
 //! * It is **not** the motor's electrical objective: copper losses `R I²` are convex in `T` only
 //!   without the rotor-inertia term (with it, `(τ_L(T) + J N θ̈)²` has a concave kink where `T`
 //!   changes sign and the inertia torque opposes it), and `max(P_e, 0)` of a non-convex function
@@ -96,6 +108,24 @@
 //! least violation is 0.156, RMS current). Winter 1991 at 80 kg, 1 s, with ET: the least
 //! violation is PEA + MACCEPA + ET on the EC-4pole 14:1, 226 W and 29.8 J against the same
 //! drive's direct 1327 W / 161 J, still 45 % over the RMS current.
+//!
+//! **MACCEPA peaks of kilowatts with ET (Winter, 80 kg, 1 s)** are not the cable torque's
+//! sampling: knee-core's `ankle_et_torque_nm` is smooth on the co-design's samples (its largest
+//! sample-to-sample step × n is 1543–1556 N·m per stride for n = 500–4000, the same as T_d's
+//! near release at 65 %), and the best design's figures do not move with n (500–2000). What
+//! moves is the peak of soft, lightly pretensioned settings: with ET, 50 kN/m at 10 mm gives
+//! 1890 W at 1000 samples and 3361 W at 4000, 100 kN/m at 5 mm 1435 → 3248 W (without ET
+//! 1427 and 1318 W at both), while ≥ 200 kN/m at 5 mm or ≥ 100 kN/m at ≥ 10 mm agree to 1 W;
+//! P = 0 grows ~100× from 1000 to 4000 samples with and without ET. Every sample is within
+//! reach. A peak that grows with the sample count is not converged, and it is the lever's
+//! acceleration: at 50 kN/m, 10 mm with ET the output's peak power (237.5 → 238.7 W), peak motor
+//! speed (2733 → 2735 rad/s) and peak voltage (38.2 V) converge from 1000 to 4000 samples while
+//! the peak current grows (177 → 194 A) with the electrical peak: `φ̇` turns so sharply where
+//! the ET-relieved actuator torque is near zero on a soft MACCEPA that `φ̈` (the spline
+//! derivative of `φ̇`, into the rotor-inertia torque) grows with the resolution. Such points are real
+//! evaluations of the model at that resolution, reported as infeasible (speed, voltage); they
+//! are not the optimum. (Check: `pyankle.codesign([winter80], samples=n,
+//! degrees=[], drives=["ec4pole30_14"], coarse=5, refine_levels=0)` for n = 1000, 4000.)
 
 use crate::cam::{Cam, CamError, CamLimits, CurvatureForm, smallest_cam_constant};
 use crate::gait::GaitCycle;
@@ -104,11 +134,7 @@ use crate::maccepa::{
     DEFAULT_LEVER_M, DEFAULT_LINKAGE_M, Maccepa, MaccepaParams, Tracking, TrackingInput,
 };
 use crate::motor::{Drive, MotorChoice, MotorError, MotorTrajectory};
-use crate::spring::{MAX_DEGREE, ParallelSpring};
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
+use crate::spring::{Aggregate, MAX_DEGREE, ParallelSpring, SolveOptions, Stride, solve_lp};
 use std::collections::HashMap;
 
 /// Samples per stride the strides are resampled to by default (the MACCEPA's peak power agrees
@@ -432,6 +458,10 @@ pub struct CodesignOptions {
     pub objective: Objective,
     /// The cam checked for each spring.
     pub cam: CamDesign,
+    /// How the spring LPs are solved: [`SolveOptions::FAST`] (the default: working set, lean
+    /// settings) or [`SolveOptions::REFERENCE`] (every sample in every epigraph, Clarabel's
+    /// defaults); the same optimum to 1e-6.
+    pub spring_lp: SolveOptions,
 }
 
 impl Default for CodesignOptions {
@@ -451,6 +481,7 @@ impl Default for CodesignOptions {
             refine_levels: DEFAULT_REFINE_LEVELS,
             objective: Objective::Balanced,
             cam: CamDesign::default(),
+            spring_lp: SolveOptions::FAST,
         }
     }
 }
@@ -768,111 +799,56 @@ fn better(a: (bool, f64, f64), b: (bool, f64, f64)) -> bool {
 }
 
 /// The multi-stride spring LP (module docs, "What is convex"): `min λ Ē⁺/Ē⁺₀ + (1−λ) P⁺/P⁺₀` over
-/// `k` with the actuator torque `base + Θᵀk`, epigraph variables `e_ij ≥ max(P_ij, 0)` and
-/// `t ≥ max(P_ij, 0)`, in Clarabel's form `A x + s = b, s ≥ 0`. Returns `(k, objective, time)`.
-#[allow(clippy::needless_range_loop)] // several arrays share the sample index
+/// `k` with the actuator torque `base + Θᵀk`, `Ē⁺ = (1/S) Σ_j Σ_i max(P_ij, 0) w_ij`,
+/// `P⁺ = max_j max_i max(P_ij, 0)`. It is the spring module's Eq 8 LP with the energy weight
+/// `λ/Ē⁺₀` on the per-sample quadrature weights, stride weights `1/S`, one shared peak with
+/// weight `(1−λ)/P⁺₀` and no torque term ([`Aggregate::SharedPeaks`]), solved by its
+/// working-set method ([`SolveOptions::FAST`]). Returns `(k, objective, Clarabel time)`.
+#[cfg(test)]
 fn spring_lp(
     strides: &[CodesignStride],
     bases: &[Vec<f64>],
     degree: usize,
     mix: f64,
 ) -> Result<(Vec<f64>, f64, f64), CodesignError> {
-    let nk = degree + 1;
+    spring_lp_with(strides, bases, degree, mix, SolveOptions::FAST)
+}
+
+/// [`spring_lp`] with the LP method chosen.
+fn spring_lp_with(
+    strides: &[CodesignStride],
+    bases: &[Vec<f64>],
+    degree: usize,
+    mix: f64,
+    opts: SolveOptions,
+) -> Result<(Vec<f64>, f64, f64), CodesignError> {
     let ns = strides.len() as f64;
+    let fail = |status: String| CodesignError::Solver { degree, mix, status };
     // Spring-less normalisers.
     let (mut e0, mut p0) = (0.0, 0.0f64);
     for (s, b) in strides.iter().zip(bases) {
-        for i in 0..s.len() {
-            let p = b[i] * s.theta_velocity_rad_s[i];
-            e0 += p.max(0.0) * s.weights_s[i] / ns;
+        for ((&bi, &wi), &qi) in b.iter().zip(&s.theta_velocity_rad_s).zip(&s.weights_s) {
+            let p = bi * wi;
+            e0 += p.max(0.0) * qi / ns;
             p0 = p0.max(p);
         }
     }
     let e0 = if e0 > 0.0 { e0 } else { 1.0 };
     let p0 = if p0 > 0.0 { p0 } else { 1.0 };
-    let theta_s =
-        strides.iter().flat_map(|s| s.theta_rad.iter()).fold(0.0f64, |a, &t| a.max(t.abs()));
-    let theta_s = if theta_s > 0.0 { theta_s } else { 1.0 };
-    let total: usize = strides.iter().map(|s| s.len()).sum();
-    let (we, wp) = (mix / e0, (1.0 - mix) / p0);
-    let ne = if we > 0.0 { total } else { 0 };
-    let tp = nk + ne;
-    let nvar = tp + 1;
-    let mut q = vec![0.0; nvar];
-    let (mut rows, mut cols, mut vals, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut m = 0usize;
-    let mut col_e = nk;
-    for (s, base) in strides.iter().zip(bases) {
-        for i in 0..s.len() {
-            let w = s.theta_velocity_rad_s[i];
-            let u = s.theta_rad[i] / theta_s;
-            let push_poly =
-                |rows: &mut Vec<usize>, cols: &mut Vec<usize>, vals: &mut Vec<f64>, row: usize| {
-                    let mut pw = 1.0;
-                    for j in 0..nk {
-                        let v = w * pw;
-                        if v != 0.0 {
-                            rows.push(row);
-                            cols.push(j);
-                            vals.push(v);
-                        }
-                        pw *= u;
-                    }
-                };
-            if ne > 0 {
-                push_poly(&mut rows, &mut cols, &mut vals, m);
-                rows.push(m);
-                cols.push(col_e);
-                vals.push(-1.0);
-                b.push(-base[i] * w);
-                m += 1;
-                rows.push(m);
-                cols.push(col_e);
-                vals.push(-1.0);
-                b.push(0.0);
-                m += 1;
-                q[col_e] = we * s.weights_s[i] / ns;
-                col_e += 1;
-            }
-            push_poly(&mut rows, &mut cols, &mut vals, m);
-            rows.push(m);
-            cols.push(tp);
-            vals.push(-1.0);
-            b.push(-base[i] * w);
-            m += 1;
-        }
-    }
-    rows.push(m);
-    cols.push(tp);
-    vals.push(-1.0);
-    b.push(0.0);
-    m += 1;
-    q[tp] = wp.max(0.0);
-    let a = CscMatrix::new_from_triplets(m, nvar, rows, cols, vals);
-    let pm = CscMatrix::<f64>::zeros((nvar, nvar));
-    let cones = [SupportedConeT::NonnegativeConeT(m)];
-    let fail = |status: String| CodesignError::Solver { degree, mix, status };
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .build()
+    let lp_strides = strides
+        .iter()
+        .zip(bases)
+        .map(|(s, b)| {
+            Stride::new(&s.theta_rad, &s.theta_velocity_rad_s, b, s.stride_s / s.len() as f64)
+                .map(|st| st.with_energy_weights(&s.weights_s))
+        })
+        .collect::<Result<Vec<_>, _>>()
         .map_err(|e| fail(e.to_string()))?;
-    let mut solver =
-        DefaultSolver::new(&pm, &q, &a, &b, &cones, settings).map_err(|e| fail(e.to_string()))?;
-    solver.solve();
-    let sol = &solver.solution;
-    if !matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-        return Err(fail(format!("{:?}", sol.status)));
-    }
-    let mut k = Vec::with_capacity(nk);
-    let mut scale = 1.0;
-    for x in &sol.x[..nk] {
-        k.push(x / scale);
-        scale *= theta_s;
-    }
-    if k.iter().any(|v| !v.is_finite()) {
-        return Err(fail("non-finite solution".into()));
-    }
-    Ok((k, sol.obj_val, sol.solve_time))
+    let lambda = vec![1.0 / ns; strides.len()];
+    let w = [mix / e0, (1.0 - mix) / p0, 0.0];
+    let sol = solve_lp(&lp_strides, &lambda, Aggregate::SharedPeaks, degree, w, opts)
+        .map_err(|e| fail(e.to_string()))?;
+    Ok((sol.k[..=degree].to_vec(), sol.solver_objective, sol.solve_time_s))
 }
 
 /// The output trajectory's peak |Tω| and positive energy.
@@ -989,7 +965,7 @@ pub fn codesign(
         let bases: Vec<Vec<f64>> = strides.iter().map(|s| s.base_torque(et)).collect();
         for &deg in &opts.degrees {
             for &mix in &opts.mixes {
-                let (k_lp, obj, t) = spring_lp(strides, &bases, deg, mix)?;
+                let (k_lp, obj, t) = spring_lp_with(strides, &bases, deg, mix, opts.spring_lp)?;
                 for &scale in &opts.spring_scales {
                     let k: Vec<f64> = k_lp.iter().map(|v| v * scale).collect();
                     let cam = Cam::new(
