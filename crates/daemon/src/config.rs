@@ -333,7 +333,9 @@ pub struct Reference {
     /// Fraction of the reference torque to deliver, (0, 1] (Flynn et al. §4.1 tested 0.7).
     pub torque_fraction: f64,
     /// Torque ramp-in: the desired torque is scaled from 0 to 1 over this many prosthesis
-    /// strides after the start and after a fault clears (0 = off, full torque at once).
+    /// strides after the start and after a fault clears (0 = off, full torque at once; 3 by
+    /// default, the default file says why). A recorded configuration without the key replays
+    /// with 0 ([`crate::replay::recorded_config`]).
     pub ramp_in_strides: f64,
 }
 
@@ -1696,7 +1698,7 @@ mod tests {
         assert_eq!(p, knee_core::Insole::default());
         assert_eq!(s, knee_core::Insole::default());
         assert_eq!((cfg.insole.tare_window_ms, cfg.insole.tare_min_unloaded_ms), (3000.0, 200.0));
-        assert_eq!(cfg.reference.ramp_in_strides, 0.0, "ramp-in off by default");
+        assert_eq!(cfg.reference.ramp_in_strides, 3.0, "ramp-in over 3 strides by default");
     }
 
     #[test]

@@ -43,7 +43,8 @@
 //! After the start and after a fault clears (every cycle in STARTING or SAFE restarts it), the
 //! ramp factor is `r = min(1, (k + φ_g) / N)` in the `k`-th prosthesis stride since then (`k = 0`
 //! from the first heel strike the machine accepts, so `r = 0` until that heel strike), with
-//! `N = reference.ramp_in_strides` (live-tunable); `N = 0` is `r = 1` (off, the default). `r` rises
+//! `N = reference.ramp_in_strides` (live-tunable; 3 by default, see the default file); `N = 0`
+//! is `r = 1` (off). `r` rises
 //! continuously through each stride and reaches 1 at the end of the `N`-th; the status frame's
 //! `torque_scale` carries `s_fade · r`, `ankled ctl status` shows `r` as `torque_ramp`.
 //!

@@ -122,14 +122,40 @@ impl ReplayReport {
     }
 }
 
-/// The configuration stored in a log.
+/// Keys whose embedded default changed after logs were first recorded with the key absent:
+/// `(section, key, value)`, the value a recorded configuration *without* the key means, i.e. the
+/// behaviour of the daemon that recorded it. Every recorded configuration is complete (the
+/// embedded default merged with the file, [`Config::source_toml`]), so an absent key can only
+/// mean a daemon older than the key. Only [`recorded_config`] applies these; a configuration file
+/// without the key still gets today's default.
+/// * `reference.ramp_in_strides`: the torque ramp-in came with the key, off; its default is now
+///   3 strides, and a log from before the key must replay with no ramp to stay bit for bit.
+pub const RECORDED_ABSENT_KEYS: [(&str, &str, f64); 1] = [("reference", "ramp_in_strides", 0.0)];
+
+/// The recorded configuration's text `text` with every [`RECORDED_ABSENT_KEYS`] entry it lacks
+/// filled in with the value of the daemon that recorded it, parsed and validated.
+pub fn config_from_recorded_toml(text: &str) -> Result<Config, ConfigError> {
+    let mut table = crate::config::parse_table(text)?;
+    for (section, key, value) in RECORDED_ABSENT_KEYS {
+        let entry = table.entry(section).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if let toml::Value::Table(t) = entry
+            && !t.contains_key(key)
+        {
+            t.insert(key.to_string(), toml::Value::Float(value));
+        }
+    }
+    Config::from_table(table)
+}
+
+/// The configuration stored in a log ([`config_from_recorded_toml`]: a key added since the log
+/// was recorded takes the recording daemon's behaviour, not today's default).
 pub fn recorded_config(log: &Log) -> Result<Config, ReplayError> {
     let text = log
         .metadata
         .iter()
         .find_map(|(n, m)| (n == "session").then(|| m.get("config_toml")).flatten())
         .ok_or(ReplayError::NoConfig)?;
-    Ok(Config::from_toml_str(text)?)
+    Ok(config_from_recorded_toml(text)?)
 }
 
 fn frames<F: WireFrame + crate::recorder::Plain>(
@@ -298,4 +324,44 @@ fn value(kind: FieldKind, b: &[u8], o: usize) -> f64 {
 /// A replay that refuses parameter changes (until the control plane's tunables are wired).
 pub fn no_parameters(_: &mut Controller, e: &EventRecord) -> Result<(), String> {
     Err(format!("this build cannot re-apply `{}`", e.name_str()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The embedded default's complete text (as a recorder stores it) without
+    /// `reference.ramp_in_strides`: a log recorded before the key existed.
+    fn recorded_without_ramp_key() -> String {
+        let mut t = crate::config::parse_table(Config::default_config().source_toml()).unwrap();
+        let removed = t["reference"].as_table_mut().unwrap().remove("ramp_in_strides");
+        assert_eq!(removed, Some(toml::Value::Float(3.0)), "today's default is in the text");
+        toml::to_string(&t).unwrap()
+    }
+
+    #[test]
+    fn a_recorded_config_without_the_ramp_key_replays_with_the_ramp_off() {
+        let text = recorded_without_ramp_key();
+        assert!(!text.contains("ramp_in_strides"));
+        let cfg = config_from_recorded_toml(&text).unwrap();
+        assert_eq!(cfg.reference.ramp_in_strides, 0.0);
+        // Everything else as recorded: only the absent key differs from the default.
+        let mut want = Config::default_config();
+        want.reference.ramp_in_strides = 0.0;
+        assert_eq!(cfg.reference, want.reference);
+        assert_eq!(cfg.gait, want.gait);
+        // The same text read as a configuration file keeps today's default (3 strides).
+        assert_eq!(Config::from_toml_str(&text).unwrap().reference.ramp_in_strides, 3.0);
+    }
+
+    #[test]
+    fn a_recorded_ramp_key_is_kept_whatever_its_value() {
+        for (v, want) in [("0.0", 0.0), ("2.5", 2.5), ("3.0", 3.0)] {
+            let text = recorded_without_ramp_key()
+                .replace("[reference]\n", &format!("[reference]\nramp_in_strides = {v}\n"));
+            assert_eq!(config_from_recorded_toml(&text).unwrap().reference.ramp_in_strides, want);
+        }
+        // A recording with no [reference] table at all (a partial text) gets the key too.
+        assert_eq!(config_from_recorded_toml("").unwrap().reference.ramp_in_strides, 0.0);
+    }
 }

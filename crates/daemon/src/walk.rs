@@ -5,7 +5,11 @@
 //!
 //! Scoring window: from the first true heel strike after the daemon's first detected heel strike
 //! (the state machine starts in its fallback and needs one sound-leg single support to lock on)
-//! to the end of walking.
+//! and after the torque ramp-in has reached full torque (the first RUNNING status with
+//! `torque_scale` = 1: with `reference.ramp_in_strides` = N the first ⌈N⌉ strides deliver part of
+//! the reference, and the ankle's torque against the full reference would count the ramp as an
+//! error), to the end of walking. The walk adds those ⌈N⌉ strides ([`ramp_in_strides`]) to the
+//! ones asked for, so `--strides` are still scored; the summary names the strides excluded.
 //! * **Gait events**: each true prosthesis heel strike is matched to the nearest detected one
 //!   within ±[`HEEL_STRIKE_MATCH_WINDOW_NS`] (150 ms); found / missed / spurious and the timing
 //!   error.
@@ -196,12 +200,22 @@ pub const IDEAL_STRIDE_SAMPLES: usize = 1000;
 /// per bin, N·m (well below the ≈ 10 N·m per bin of the release step).
 pub const RELEASE_SETTLED_NM: f64 = 0.5;
 
+/// The strides a walk adds before its scored ones for the torque ramp-in:
+/// ⌈`reference.ramp_in_strides`⌉ (module docs, "Scoring window").
+pub fn ramp_in_strides(cfg: &Config) -> u64 {
+    let n = cfg.reference.ramp_in_strides;
+    if n.is_finite() && n > 0.0 { n.ceil() as u64 } else { 0 }
+}
+
 /// The scored run.
 #[derive(Debug, Clone, Default)]
 pub struct WalkSummary {
     pub motor: String,
     pub strides_walked: u64,
     pub strides_scored: u64,
+    /// Strides walked after the daemon's first heel strike but before the scoring window because
+    /// the torque ramp-in had not reached full torque (module docs, "Scoring window").
+    pub ramp_in_strides_excluded: u64,
     pub heel_strikes_true: usize,
     pub heel_strikes_found: usize,
     pub heel_strikes_spurious: usize,
@@ -292,7 +306,7 @@ pub fn run_and_record(opts: &WalkOptions) -> anyhow::Result<Recording> {
     let mut daemon = spawn(&opts.ankled, &daemon_args)?;
     let mut sim_args = common.clone();
     sim_args.push("--strides".into());
-    sim_args.push((opts.strides + 1).to_string());
+    sim_args.push((opts.strides + 1 + ramp_in_strides(&opts.config)).to_string());
     sim_args.extend(opts.sim_args.iter().cloned());
     let mut sim = match spawn(&opts.sim, &sim_args) {
         Ok(c) => c,
@@ -541,12 +555,13 @@ pub fn ideal_stride(
 /// one-period pipeline as the driver has it: at each tick the driver samples (frame `k`), the
 /// controller steps on that frame, and the driver applies its command for the physics of the
 /// period that follows (`k → k+1`), so every command acts within the period of its sample.
-/// Walks `strides` after the warm-up stride, deterministic (the configuration's seed), faster
+/// Walks `strides` after the warm-up stride and the ramp-in's ([`ramp_in_strides`]), deterministic (the configuration's seed), faster
 /// than real time; the recording scores with [`score`] like a process walk's (no timing figures).
 pub fn record_in_process(cfg: &Config, strides: u64) -> anyhow::Result<Recording> {
     let mut ctl = crate::controller::Controller::new(cfg)?;
     let mut sim = crate::sim::Simulator::new(cfg)?;
     let period = (1e9 / cfg.sim.rate_hz) as u64;
+    let strides = strides + ramp_in_strides(cfg);
     // A generous bound: standing, then every stride at its longest (+50 %).
     let max_cycles = ((cfg.sim.stand_s + 1.5 * (strides + 2) as f64 * cfg.sim.stride_s)
         * cfg.sim.rate_hz) as u64;
@@ -594,11 +609,21 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
         .map(|w| w[1].t_ns)
         .collect();
     let Some(&first_det) = det_hs.first() else { return s };
-    let Some(&(t_start, stride_start)) =
-        true_hs.iter().find(|(t, _)| *t + HEEL_STRIKE_MATCH_WINDOW_NS >= first_det)
+    let first_true_after =
+        |t0: u64| true_hs.iter().copied().find(|(t, _)| *t + HEEL_STRIKE_MATCH_WINDOW_NS >= t0);
+    let Some((_, stride_first)) = first_true_after(first_det) else { return s };
+    // Full torque: the ramp-in over (module docs, "Scoring window").
+    let Some(full) = rec
+        .status
+        .iter()
+        .find(|st| st.t_ns >= first_det && st.mode == mode::RUNNING && st.torque_scale >= 1.0)
     else {
         return s;
     };
+    let Some((t_start, stride_start)) = first_true_after(full.t_ns.max(first_det)) else {
+        return s;
+    };
+    s.ramp_in_strides_excluded = stride_start.saturating_sub(stride_first);
     let t_end = true_hs.last().map_or(t_start, |h| h.0);
     s.strides_scored = s.strides_walked.saturating_sub(stride_start);
     let in_win = |t: u64| t >= t_start && t < t_end;
@@ -909,9 +934,17 @@ impl fmt::Display for WalkSummary {
         writeln!(f, "ankled walk — simulated prosthesis over iceoryx2, motor {}", self.motor)?;
         writeln!(
             f,
-            "strides: {} walked, {} scored (true stride {:.3} s, daemon's estimate {:.3} s)",
+            "strides: {} walked, {} scored{} (true stride {:.3} s, daemon's estimate {:.3} s)",
             self.strides_walked,
             self.strides_scored,
+            if self.ramp_in_strides_excluded > 0 {
+                format!(
+                    ", the {} of the torque ramp-in before them excluded",
+                    self.ramp_in_strides_excluded
+                )
+            } else {
+                String::new()
+            },
             self.stride_true_mean_s,
             self.stride_estimate_s
         )?;
