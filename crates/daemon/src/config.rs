@@ -245,20 +245,49 @@ pub struct ControlConfig {
     /// is closed, ms (default 10 000).
     pub idle_timeout_ms: f64,
     /// The fitted-values overlay `ankled ctl save` writes and `ankled run` loads over the
-    /// configuration file (`crate::fitting`); `{instance}` is replaced by `instance.name`;
+    /// configuration file (`crate::fitting`); `{instance}` is replaced by `instance.name` and
+    /// `{state_directory}` by systemd's `$STATE_DIRECTORY` ([`STATE_DIRECTORY_PLACEHOLDER`]);
     /// `""` = none (`ctl save` is refused).
     pub overlay_path: String,
 }
+
+/// In `control.overlay_path`: the service's state folder, systemd's `$STATE_DIRECTORY` (set by
+/// the unit's `StateDirectory=`; its first entry when it lists several). Without it (a run
+/// outside the unit, e.g. a development machine with no `/var/lib/ankled`) a path using it names
+/// no overlay: nothing is loaded and `ctl save` is refused saying so, as with `""`.
+pub const STATE_DIRECTORY_PLACEHOLDER: &str = "{state_directory}";
 
 impl ControlConfig {
     /// The socket path with `{instance}` substituted.
     pub fn socket_path_for(&self, instance: &str) -> std::path::PathBuf {
         self.socket_path.replace("{instance}", instance).into()
     }
-    /// The overlay path with `{instance}` substituted (`None` when `overlay_path` is empty).
+    /// The overlay path with `{instance}` and `{state_directory}` (this process's
+    /// `$STATE_DIRECTORY`) substituted: [`ControlConfig::overlay_path_with`].
     pub fn overlay_path_for(&self, instance: &str) -> Option<std::path::PathBuf> {
-        (!self.overlay_path.is_empty())
-            .then(|| self.overlay_path.replace("{instance}", instance).into())
+        self.overlay_path_with(instance, std::env::var_os("STATE_DIRECTORY").as_deref())
+    }
+    /// The overlay path with `{instance}` and `{state_directory}` (`state_directory`, systemd's
+    /// colon-separated list: its first entry) substituted. `None` when `overlay_path` is empty,
+    /// or uses `{state_directory}` and `state_directory` is unset, empty, not UTF-8 or relative
+    /// ([`STATE_DIRECTORY_PLACEHOLDER`]).
+    pub fn overlay_path_with(
+        &self,
+        instance: &str,
+        state_directory: Option<&std::ffi::OsStr>,
+    ) -> Option<std::path::PathBuf> {
+        if self.overlay_path.is_empty() {
+            return None;
+        }
+        let mut p = self.overlay_path.replace("{instance}", instance);
+        if p.contains(STATE_DIRECTORY_PLACEHOLDER) {
+            let dir = state_directory?.to_str()?.split(':').next()?;
+            if dir.is_empty() || !dir.starts_with('/') {
+                return None;
+            }
+            p = p.replace(STATE_DIRECTORY_PLACEHOLDER, dir.trim_end_matches('/'));
+        }
+        Some(p.into())
     }
 }
 
@@ -1858,6 +1887,26 @@ mod tests {
         let e = Config::from_file(&missing).unwrap_err().to_string();
         assert!(e.contains("cannot read config file") && e.contains("missing.toml"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_default_overlay_is_under_systemds_state_folder_and_absent_without_it() {
+        use std::ffi::OsStr;
+        let c = Config::default_config().control;
+        assert_eq!(c.overlay_path, "{state_directory}/{instance}.fit.toml");
+        let under = |sd: Option<&str>| c.overlay_path_with("left", sd.map(OsStr::new));
+        assert_eq!(under(Some("/var/lib/ankled")), Some("/var/lib/ankled/left.fit.toml".into()));
+        // systemd lists several state folders with ':'; the first is the unit's first entry.
+        assert_eq!(under(Some("/var/lib/a/:/var/lib/b")), Some("/var/lib/a/left.fit.toml".into()));
+        // Outside the unit (a development run): no overlay, as with "".
+        for sd in [None, Some(""), Some("relative/dir")] {
+            assert_eq!(under(sd), None, "{sd:?}");
+        }
+        let mut explicit = c.clone();
+        explicit.overlay_path = "/tmp/x/{instance}.toml".into();
+        assert_eq!(explicit.overlay_path_with("a", None), Some("/tmp/x/a.toml".into()));
+        explicit.overlay_path = String::new();
+        assert_eq!(explicit.overlay_path_with("a", Some(OsStr::new("/var/lib/ankled"))), None);
     }
 
     #[test]

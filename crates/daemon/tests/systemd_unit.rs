@@ -113,6 +113,28 @@ fn the_pair_shares_a_private_ipc_namespace_that_a_restart_does_not_wipe() {
 }
 
 #[test]
+fn the_shipped_overlay_lies_in_the_units_state_directory() {
+    // systemd gives the daemon $STATE_DIRECTORY = /var/lib/<StateDirectory>; the shipped
+    // configuration (the default, installed as the unit's --config) puts the overlay there.
+    let sd = value("StateDirectory").expect("StateDirectory=");
+    assert_eq!(sd, "ankled");
+    assert_eq!(value("StateDirectoryMode"), Some("0750"));
+    assert!(value("ExecStart").unwrap().contains("--config /etc/ankled/ankled.toml"));
+    let cfg = Config::default_config();
+    let state = format!("/var/lib/{sd}");
+    let p = cfg
+        .control
+        .overlay_path_with(&cfg.instance.name, Some(std::ffi::OsStr::new(&state)))
+        .expect("an overlay under the unit");
+    assert_eq!(p, std::path::PathBuf::from("/var/lib/ankled/ankled.fit.toml"));
+    // Outside the unit (no $STATE_DIRECTORY: a development run without /var/lib/ankled) the
+    // same configuration names no overlay, so it neither loads one nor writes under /var/lib.
+    assert_eq!(cfg.control.overlay_path_with(&cfg.instance.name, None), None);
+    // The driver's unit has no state of its own: it loads no overlay (it needs none).
+    assert_eq!(value_in(SIM_UNIT, "StateDirectory"), None);
+}
+
+#[test]
 fn stop_timeout_exceeds_the_longest_allowed_fade_out() {
     let stop_ms = span_ms(value("TimeoutStopSec").unwrap());
     // 15 s in the unit against 10 000 ms: the fade-out plus ≥ 2 s for the exit and the flush.

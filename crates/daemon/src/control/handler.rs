@@ -6,7 +6,7 @@ use super::peer::PeerCred;
 use super::protocol::{
     ErrorKind, RecordAction, Reply, Request, StatusReply, TareFoot, True, TunableInfo,
 };
-use crate::config::Config;
+use crate::config::{Config, STATE_DIRECTORY_PLACEHOLDER};
 use crate::fitting::{self, Foot, TareOutcome, TareRequest};
 use crate::journal::RateLimit;
 use crate::loop_shared::{LoopShared, Snapshot};
@@ -195,8 +195,16 @@ impl Handler {
         let Some(path) = inner.cfg.control.overlay_path_for(&inner.cfg.instance.name) else {
             return Reply::error(
                 ErrorKind::SaveFailed,
-                "no overlay to save to: config key `control.overlay_path` is \"\" (set it, e.g. \
-                 \"/var/lib/ankled/{instance}.fit.toml\", and restart)",
+                format!(
+                    "no overlay to save to: config key `control.overlay_path` is {:?}{} (set it, \
+                     e.g. \"/var/lib/ankled/{{instance}}.fit.toml\", and restart)",
+                    inner.cfg.control.overlay_path,
+                    if inner.cfg.control.overlay_path.contains(STATE_DIRECTORY_PLACEHOLDER) {
+                        " and $STATE_DIRECTORY is not set (systemd's StateDirectory= sets it)"
+                    } else {
+                        ""
+                    }
+                ),
             );
         };
         let text = fitting::overlay_text(&inner.cfg, &format!("by {}", by(peer)));
@@ -463,9 +471,11 @@ mod tests {
         assert!(m.contains("1.5") && m.contains("(0, 1]"), "{m}");
         let (k, _) = kind(block_on(h.answer(Request::Record { action: RecordAction::Start })));
         assert_eq!(k, ErrorKind::NoRecorder);
-        // The default configuration names no overlay: `save` says which key to set.
+        // The default configuration's overlay is under systemd's state folder; outside the unit
+        // (no $STATE_DIRECTORY here) `save` says which key to set and what is missing.
+        assert!(std::env::var_os("STATE_DIRECTORY").is_none(), "tests run outside the unit");
         let (k, m) = kind(block_on(h.answer(Request::Save)));
         assert_eq!(k, ErrorKind::SaveFailed);
-        assert!(m.contains("control.overlay_path"), "{m}");
+        assert!(m.contains("control.overlay_path") && m.contains("$STATE_DIRECTORY"), "{m}");
     }
 }
