@@ -26,7 +26,9 @@
 //! last cycle's start + one period) plus [`SAMPLE_WAIT_MARGIN_PERIODS`]; on timeout the loop
 //! runs the missed-sample path: it steps on the newest frame it has (the same one again when the
 //! driver published nothing: the supervisor's stale-frame rules count it) and counts the miss
-//! (`missed_samples`). The next timeout is one period later, so without a driver the loop still
+//! (`missed_samples`; before the driver's first frame has arrived the same cycles are start-up,
+//! not a fault, and are counted apart as `waiting_for_driver_cycles`). The next timeout is one
+//! period later, so without a driver the loop still
 //! runs at its rate. Lateness is then the wake-up past the sample time (`t_sample_ns`, the
 //! driver's CLOCK_MONOTONIC), or past the timeout on the missed-sample path. With `"timer"` the
 //! loop sleeps to absolute deadlines as below.
@@ -121,6 +123,9 @@ pub struct RunReport {
     pub sample_to_command: crate::histogram::Summary,
     /// Cycles of the missed-sample path ([`LoopShared::missed_samples`]).
     pub missed_samples: u64,
+    /// Cycles of that path before the driver's first frame
+    /// ([`LoopShared::waiting_for_driver_cycles`]).
+    pub waiting_for_driver_cycles: u64,
     pub warnings: Vec<String>,
     pub recorder_dropped: u64,
 }
@@ -234,6 +239,7 @@ pub fn run(cfg: Config, controller: Controller, opts: RunOptions) -> anyhow::Res
         compute: shared.compute.summary(),
         sample_to_command: shared.sample_to_command.summary(),
         missed_samples: shared.missed_samples.load(Relaxed),
+        waiting_for_driver_cycles: shared.waiting_for_driver_cycles.load(Relaxed),
         warnings: outcome.warnings,
         recorder_dropped: dropped,
     };
@@ -324,6 +330,9 @@ fn control_thread(
     let mut deadline = rt::now_ns() + period;
     let mut used_seq = 0u64;
     let mut missed_samples = 0u64;
+    let mut waiting_for_driver = 0u64;
+    // Whether any sensor frame has arrived from the driver (in either trigger).
+    let mut driver_seen = false;
     loop {
         let (wake, late) = if let Some((listener, _)) = events.as_ref() {
             // Sensor trigger: wait for a fresh sample up to the expected one + the margin.
@@ -333,7 +342,10 @@ fn control_thread(
             while now < until {
                 if transport::wait_event_until(listener, until)
                     && transport::newest(&sub, &mut sensor) > 0
-                    && sensor.seq != used_seq
+                    && {
+                        driver_seen = true;
+                        sensor.seq != used_seq
+                    }
                 {
                     fresh = true;
                     now = rt::now_ns();
@@ -345,9 +357,14 @@ fn control_thread(
                 deadline = now + period;
                 (now, now.saturating_sub(sensor.t_sample_ns))
             } else {
-                // The missed-sample path (module docs).
-                missed_samples += 1;
-                transport::newest(&sub, &mut sensor);
+                // The missed-sample path (module docs): a miss once the driver has published,
+                // start-up before its first frame.
+                driver_seen |= transport::newest(&sub, &mut sensor) > 0;
+                if driver_seen {
+                    missed_samples += 1;
+                } else {
+                    waiting_for_driver += 1;
+                }
                 let late = now.saturating_sub(until);
                 let skipped = late / period;
                 overruns += skipped;
@@ -461,6 +478,7 @@ fn control_thread(
         }
         sh.overruns.store(overruns, Relaxed);
         sh.missed_samples.store(missed_samples, Relaxed);
+        sh.waiting_for_driver_cycles.store(waiting_for_driver, Relaxed);
         sh.lateness.record(late);
         // Receive → command published (the status field's definition).
         last_compute = published.saturating_sub(wake);

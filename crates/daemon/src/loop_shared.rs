@@ -78,8 +78,12 @@ pub struct LoopShared {
     /// memory, before the sensor trigger's `command_ready` signal) minus the sensor frame's
     /// `t_sample_ns`, over cycles that used a fresh frame.
     pub sample_to_command: Histogram,
-    /// Cycles the sensor trigger ran without the driver's signal (the missed-sample path).
+    /// Cycles the sensor trigger ran without the driver's signal (the missed-sample path)
+    /// after the driver's first frame.
     pub missed_samples: AtomicU64,
+    /// Cycles of the missed-sample path before the driver's first frame (start-up: the driver
+    /// not up yet), counted apart from [`LoopShared::missed_samples`].
+    pub waiting_for_driver_cycles: AtomicU64,
     /// Set once the loop has exited (the control plane stops then).
     pub done: AtomicBool,
     /// Newest gait state (`ankle_msgs::gait_state`).
@@ -143,6 +147,8 @@ pub struct Snapshot {
     pub sample_to_command: Summary,
     /// [`LoopShared::missed_samples`].
     pub missed_samples: u64,
+    /// [`LoopShared::waiting_for_driver_cycles`].
+    pub waiting_for_driver_cycles: u64,
     pub recorder_dropped: u64,
     pub recording: bool,
     pub degraded_bits: u32,
@@ -174,6 +180,7 @@ impl LoopShared {
             overruns: self.overruns.load(Relaxed),
             sample_to_command: self.sample_to_command.summary(),
             missed_samples: self.missed_samples.load(Relaxed),
+            waiting_for_driver_cycles: self.waiting_for_driver_cycles.load(Relaxed),
             recorder_dropped: self.recorder_dropped.load(Relaxed),
             recording: self.recording.load(Relaxed),
             degraded_bits: self.degraded.load(Relaxed),

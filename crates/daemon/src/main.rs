@@ -181,13 +181,14 @@ fn main() -> ExitCode {
                 Ok(o) => {
                     let r = &o.report;
                     eprintln!(
-                        "ankled: stopped after {} cycles; lateness {}; compute {}; overruns {}; sample → command published {}; missed samples {}; recorder dropped {}",
+                        "ankled: stopped after {} cycles; lateness {}; compute {}; overruns {}; sample → command published {}; missed samples {}; waiting for the driver {}; recorder dropped {}",
                         r.cycles,
                         r.lateness,
                         r.compute,
                         r.overruns,
                         r.sample_to_command,
                         r.missed_samples,
+                        r.waiting_for_driver_cycles,
                         r.recorder_dropped
                     );
                     for f in &o.recorded {

@@ -32,7 +32,8 @@
 //!   simulator's `command_latency_ns`, the same as the sensor-to-command latency above), the
 //!   commands applied in the same period as their sample and those late past
 //!   `sim.apply_offset_us` (`TruthFrame::commands_applied_in_period`, `commands_late`), and the
-//!   daemon's missed samples (from its exit line).
+//!   daemon's missed samples after the driver's first frame and, apart, its start-up cycles
+//!   waiting for that frame (both from its exit line).
 //! * **A recorded trial** (`--trial FILE`, `[sim.trial]`): the same figures, the truth coming from
 //!   the trial's events, plus `crate::trial::score`: each foot's heel strikes and toe-offs by the
 //!   reacting cycle against the trial's events within 40 ms, spurious ones, the fallback share and
@@ -254,6 +255,8 @@ pub struct WalkSummary {
     pub commands_late: u64,
     /// The daemon's missed-sample cycles (its exit line; 0 if absent).
     pub missed_samples: u64,
+    /// The daemon's cycles waiting for the driver's first frame (start-up; its exit line).
+    pub waiting_for_driver_cycles: u64,
     pub cycles: usize,
     pub lost_status: u64,
     pub final_mode: u32,
@@ -830,6 +833,8 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
         s.commands_late = t.commands_late;
     }
     s.missed_samples = missed_samples(&rec.daemon_stderr).unwrap_or(0);
+    s.waiting_for_driver_cycles =
+        exit_line_count(&rec.daemon_stderr, "waiting for the driver ").unwrap_or(0);
     s
 }
 
@@ -920,8 +925,13 @@ pub fn plot_png(rec: &Recording, cfg: &Config) -> Vec<u8> {
 
 /// The daemon's missed-sample count from its exit line (`… missed samples N; …`).
 pub fn missed_samples(stderr: &str) -> Option<u64> {
+    exit_line_count(stderr, "missed samples ")
+}
+
+/// The count after `label` in the daemon's exit line (`… <label>N …; …`).
+pub fn exit_line_count(stderr: &str, label: &str) -> Option<u64> {
     let line = stderr.lines().rev().find(|l| l.contains("ankled: stopped after"))?;
-    line.split("missed samples ").nth(1)?.split(';').next()?.trim().parse().ok()
+    line.split(label).nth(1)?.split([';', ' ']).next()?.trim().parse().ok()
 }
 
 fn mode_name(m: u32) -> &'static str {
@@ -1113,12 +1123,14 @@ impl fmt::Display for WalkSummary {
             writeln!(
                 f,
                 "applied in the same period: {} of {} samples ({:.2} %), {} late past the apply \
-                 offset; missed samples {}",
+                 offset; missed samples {} (after the driver's first frame; {} start-up cycles \
+                 waiting for it)",
                 self.applied_in_period,
                 samples,
                 100.0 * self.applied_in_period as f64 / samples as f64,
                 self.commands_late,
-                self.missed_samples
+                self.missed_samples,
+                self.waiting_for_driver_cycles
             )?;
         } else {
             // The timer trigger: the driver applies each command at its next tick.

@@ -111,3 +111,27 @@ fn a_silent_driver_is_still_stale_and_safe_with_the_sensor_trigger() {
         rec.daemon_stderr
     );
 }
+
+#[test]
+fn before_the_drivers_first_frame_the_loop_counts_waiting_not_missed_samples() {
+    let _g = serial();
+    // No driver at all: every cycle of the sensor trigger times out before any frame has
+    // arrived, which is start-up, not a missed sample. 300 cycles, then the stop request and the
+    // fade-out's cycles: all of them waiting, none missed.
+    let p = common::config_file(
+        "trigger",
+        "nodriver",
+        "[loop]\ntrigger = \"sensor\"\nmlockall = false\n[control]\nenabled = false\n",
+    );
+    let inst = common::instance("t", "nodriver");
+    let mut d = common::spawn_run(&p, &inst, &["--max-cycles", "300"]);
+    let code = common::wait_exit(&mut d, Duration::from_secs(30));
+    let err = common::stderr_of(&mut d);
+    let _ = std::fs::remove_file(&p);
+    assert_eq!(code, Some(0), "{err}");
+    let cycles = ankled::walk::exit_line_count(&err, "stopped after ").expect("the exit line");
+    let waiting = ankled::walk::exit_line_count(&err, "waiting for the driver ");
+    assert!(cycles >= 300, "{err}");
+    assert_eq!(ankled::walk::missed_samples(&err), Some(0), "{err}");
+    assert_eq!(waiting, Some(cycles), "every cycle waited for the driver: {err}");
+}

@@ -336,6 +336,7 @@ pub fn status_reply(s: &Snapshot) -> Reply {
             sample_to_command_p50_us: s.sample_to_command.p50_ns as f64 / 1e3,
             sample_to_command_p99_us: s.sample_to_command.p99_ns as f64 / 1e3,
             missed_samples: s.missed_samples,
+            waiting_for_driver_cycles: s.waiting_for_driver_cycles,
             torque_ramp: 1.0,
             sample_to_command_p999_us: s.sample_to_command.p999_ns as f64 / 1e3,
             sample_to_applied_p50_us: s.driver.map(|d| d.sample_to_applied.p50_ns as f64 / 1e3),
@@ -368,6 +369,7 @@ mod tests {
                 ..Summary::default()
             },
             missed_samples: 3,
+            waiting_for_driver_cycles: 4,
             recorder_dropped: 0,
             recording: false,
             degraded_bits: 0,
@@ -401,6 +403,7 @@ mod tests {
             (41.0, 90.0)
         );
         assert_eq!(status.missed_samples, 3);
+        assert_eq!(status.waiting_for_driver_cycles, 4);
         assert_eq!(status.sample_to_command_p999_us, 150.0);
         // No driver-side figures: null, not 0 (a 0 µs latency would be a claim).
         assert_eq!((status.sample_to_applied_p50_us, status.applied_in_period), (None, None));

@@ -211,6 +211,10 @@ pub struct StatusReply {
     /// Cycles run without the driver's `sensor_ready` signal (`loop.trigger = "sensor"`).
     #[serde(default)]
     pub missed_samples: u64,
+    /// Cycles the sensor trigger waited in vain before the driver's first frame (start-up, not
+    /// counted in `missed_samples`; absent from an older daemon: 0).
+    #[serde(default)]
+    pub waiting_for_driver_cycles: u64,
     /// Sample → command published, p99.9, µs (absent from an older daemon: 0).
     #[serde(default)]
     pub sample_to_command_p999_us: f64,
@@ -486,6 +490,7 @@ mod tests {
             sample_to_command_p50_us: 41.5,
             sample_to_command_p99_us: 90.0,
             missed_samples: 2,
+            waiting_for_driver_cycles: 7,
             torque_ramp: 0.5,
             sample_to_command_p999_us: 120.0,
             sample_to_applied_p50_us: Some(60.0),
@@ -529,6 +534,7 @@ mod tests {
                     "lateness_max_us": 40.0, "overruns": 0, "recorder_dropped": 0,
                     "recording": true, "degraded_bits": 0, "sample_to_command_p50_us": 41.5,
                     "sample_to_command_p99_us": 90.0, "missed_samples": 2,
+                    "waiting_for_driver_cycles": 7,
                     "sample_to_command_p999_us": 120.0, "sample_to_applied_p50_us": 60.0,
                     "sample_to_applied_p99_us": 130.0, "sample_to_applied_p999_us": 400.0,
                     "applied_in_period": 990, "commands_late": 10, "torque_ramp": 0.5}),
