@@ -257,6 +257,10 @@ pub struct WalkSummary {
     pub missed_samples: u64,
     /// The daemon's cycles waiting for the driver's first frame (start-up; its exit line).
     pub waiting_for_driver_cycles: u64,
+    /// The daemon's cycles after the one that used the driver's last frame: the walk's end (the
+    /// simulator exits first, then the daemon is stopped), each a missed-sample cycle with the
+    /// sensor trigger though no fault.
+    pub cycles_after_driver_exit: u64,
     pub cycles: usize,
     pub lost_status: u64,
     pub final_mode: u32,
@@ -835,6 +839,11 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     s.missed_samples = missed_samples(&rec.daemon_stderr).unwrap_or(0);
     s.waiting_for_driver_cycles =
         exit_line_count(&rec.daemon_stderr, "waiting for the driver ").unwrap_or(0);
+    if let Some(last) = truth.last()
+        && let Some(i) = rec.status.iter().position(|st| st.sensor_seq == last.seq)
+    {
+        s.cycles_after_driver_exit = (rec.status.len() - i - 1) as u64;
+    }
     s
 }
 
@@ -1123,13 +1132,14 @@ impl fmt::Display for WalkSummary {
             writeln!(
                 f,
                 "applied in the same period: {} of {} samples ({:.2} %), {} late past the apply \
-                 offset; missed samples {} (after the driver's first frame; {} start-up cycles \
-                 waiting for it)",
+                 offset; missed samples {} after the driver's first frame ({} of them after its \
+                 last frame, the walk's end), and {} start-up cycles waiting for that first frame",
                 self.applied_in_period,
                 samples,
                 100.0 * self.applied_in_period as f64 / samples as f64,
                 self.commands_late,
                 self.missed_samples,
+                self.cycles_after_driver_exit.min(self.missed_samples),
                 self.waiting_for_driver_cycles
             )?;
         } else {

@@ -93,10 +93,11 @@ fn refused(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
-/// Walks until the listener has seen a few heel strikes with the full torque.
+/// Walks until the listener has seen a few heel strikes with the full torque (past the torque
+/// ramp-in, `reference.ramp_in_strides`: the status's torque scale is 1).
 fn walk_in(r: &mut Rig) {
-    r.l.until(Duration::from_secs(40), "walking", |s| {
-        s.mode == mode::RUNNING && s.heel_strikes >= 2
+    r.l.until(Duration::from_secs(40), "walking at full torque", |s| {
+        s.mode == mode::RUNNING && s.heel_strikes >= 2 && s.torque_scale == 1.0
     });
 }
 

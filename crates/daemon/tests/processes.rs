@@ -216,9 +216,14 @@ fn sigterm_mid_stride_fades_the_torque_out_and_exits_cleanly() {
     let _g = serial();
     // A generous stale limit: a scheduling stall of the VM must not end the fade early.
     let (mut r, cfg) = rig("term", "[safety]\nstale_cycles = 200\n", &[]);
-    // Mid-stance of a tracked stride: the desired torque is large.
-    r.l.until(Duration::from_secs(20), "mid-stance", |s| {
-        s.mode == mode::RUNNING && s.heel_strikes >= 2 && s.phase > 0.3 && s.phase < 0.45
+    // Mid-stance of a tracked stride past the torque ramp-in (torque scale 1): the desired
+    // torque is large.
+    r.l.until(Duration::from_secs(30), "mid-stance at full torque", |s| {
+        s.mode == mode::RUNNING
+            && s.heel_strikes >= 2
+            && s.torque_scale == 1.0
+            && s.phase > 0.3
+            && s.phase < 0.45
     });
     kill(&r.daemon, libc::SIGTERM);
     let code = r.l.wait_exit(&mut r.daemon, Duration::from_secs(5));

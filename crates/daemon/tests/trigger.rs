@@ -56,6 +56,10 @@ fn with_the_sensor_trigger_commands_are_applied_in_their_samples_period() {
     assert!(s.sample_to_published.p50_ns < 300_000, "{s}");
     assert!(s.latency.p50_ns < 500_000, "sample → applied p50 below the offset: {s}");
     assert_eq!(s.safe_episodes, 0, "{s}");
+    // The walk's end: the simulator exits before the daemon is stopped, so the daemon's last
+    // cycles have no sample; each is a missed-sample cycle (after the driver's first frame).
+    assert!(s.cycles_after_driver_exit >= 1, "{s}");
+    assert!(s.missed_samples >= s.cycles_after_driver_exit, "{s}");
 }
 
 #[test]
