@@ -46,10 +46,17 @@
 //!   the `[sim.sensor]` models) and the truth (state, strides, reference torque) come from the
 //!   trial instead of the walker's gait; the process stops at the segment's end. See
 //!   [`crate::trial`].
+//! * **Sensor models on the walker**: with any `[sim.sensor]` key set (offset, drift, gain error,
+//!   noise, quantisation, saturation, drops, a stuck channel), the embedded walker's insoles go
+//!   through the same chain as a trial's ([`crate::trial::InsoleSensors`]: each foot's true force
+//!   read through its seeded knee-core sensor model, spread over the 64 channels at its CoP), and
+//!   `sim.insole_noise_n` is not added (the model's `noise_sd_n` is the noise then). With every
+//!   key at its default (all 0, no stuck channel) the walker's insoles are as before: the
+//!   synthesised channels plus `sim.insole_noise_n` per channel, clipped at 0.
 
 use crate::config::{Config, MotorChoice};
 use crate::si::{drive_from, et_cable_from, load_gait, maccepa_from};
-use crate::trial::TrialDrive;
+use crate::trial::{InsoleSensors, TrialDrive};
 use ankle_core::GaitCycle;
 use ankle_core::maccepa::MaccepaAt;
 use ankle_core::motor::Drive;
@@ -331,6 +338,8 @@ pub struct Simulator {
     trial_strides: u64,
     /// `[sim.trial]`: the recorded trial as the walker, insoles and truth (`crate::trial`).
     trial: Option<Box<TrialDrive>>,
+    /// The walker's insoles through the `[sim.sensor]` models, when any is set (module docs).
+    walker_sensors: Option<Box<InsoleSensors>>,
 }
 
 /// What one simulator cycle produced.
@@ -402,6 +411,8 @@ impl Simulator {
             } else {
                 Some(Box::new(TrialDrive::new(cfg)?))
             },
+            walker_sensors: (s.trial.file.is_empty() && InsoleSensors::configured(cfg))
+                .then(|| Box::new(InsoleSensors::new(cfg))),
         })
     }
 
@@ -448,14 +459,38 @@ impl Simulator {
         (noisy / self.quantum).round() * self.quantum
     }
 
-    fn foot(&mut self, phase: f64, standing: bool, out: &mut [f32; INSOLE_CHANNELS]) -> bool {
-        let (force, cop, contact) = if standing {
+    /// One foot's true load at `phase`: (vertical force N, CoP from the heel m, contact).
+    fn foot_load(&self, phase: f64, standing: bool) -> (f64, f64, bool) {
+        if standing {
             (self.mass_kg * GRAVITY_M_S2 / 2.0, STANDING_COP_FROM_HEEL_M, true)
         } else {
             let g = self.gait.sample(phase);
             let f = if g.grf_vertical_n.is_finite() { g.grf_vertical_n.max(0.0) } else { 0.0 };
             (f, g.cop_from_heel_m, g.contact && f > CONTACT_MIN_GRF_N)
+        }
+    }
+
+    /// Both feet through the `[sim.sensor]` models (module docs); the true contacts.
+    fn feet_through_models(
+        &mut self,
+        standing: bool,
+        prosthesis: &mut [f32; INSOLE_CHANNELS],
+        sound: &mut [f32; INSOLE_CHANNELS],
+    ) -> Option<(bool, bool)> {
+        let p = self.foot_load(self.phase, standing);
+        let s = self.foot_load((self.phase + SOUND_LEG_PHASE_OFFSET).fract(), standing);
+        // The force the insole carries: none off the ground or without a CoP (as the synthesis
+        // path below).
+        let load = |(f, cop, c): (f64, f64, bool)| {
+            if c && cop.is_finite() { (f, cop) } else { (0.0, STANDING_COP_FROM_HEEL_M) }
         };
+        let t_s = self.t_s;
+        self.walker_sensors.as_mut()?.read(t_s, [load(p), load(s)], prosthesis, sound);
+        Some((p.2, s.2))
+    }
+
+    fn foot(&mut self, phase: f64, standing: bool, out: &mut [f32; INSOLE_CHANNELS]) -> bool {
+        let (force, cop, contact) = self.foot_load(phase, standing);
         let mut ch = [0.0f64; knee_core::CHANNELS];
         if contact && cop.is_finite() {
             // Out of the insole's CoP range only at the very toe: clamp into it.
@@ -575,10 +610,13 @@ impl Simulator {
                 d.insoles(self.t_s, &x, &mut ins_p, &mut ins_s);
                 (false, false)
             }
-            _ => (
-                self.foot(self.phase, standing, &mut ins_p),
-                self.foot((self.phase + SOUND_LEG_PHASE_OFFSET).fract(), standing, &mut ins_s),
-            ),
+            _ => match self.feet_through_models(standing, &mut ins_p, &mut ins_s) {
+                Some(contacts) => contacts,
+                None => (
+                    self.foot(self.phase, standing, &mut ins_p),
+                    self.foot((self.phase + SOUND_LEG_PHASE_OFFSET).fract(), standing, &mut ins_s),
+                ),
+            },
         };
         s.insole_prosthesis_n = ins_p;
         s.insole_sound_n = ins_s;
@@ -835,6 +873,41 @@ mod tests {
 
     fn cfg_for(c: MotorChoice) -> Config {
         Config::from_toml_str(&format!("[motor]\nchoice = \"{}\"\n", c.name())).unwrap()
+    }
+
+    #[test]
+    fn the_walkers_insoles_read_through_the_sensor_models_only_when_one_is_set() {
+        // Defaults: no model on the walker (its insoles as before; the main job unchanged).
+        assert!(!InsoleSensors::configured(&Config::default_config()));
+        assert!(Simulator::new(&Config::default_config()).unwrap().walker_sensors.is_none());
+        // No randomness anywhere else, so the two walkers move alike whatever their draws.
+        let quiet = "[sim]\ninsole_noise_n = 0.0\nstride_jitter = 0.0\nangle_noise_deg = 0.0\n\
+                     load_cell_noise_n = 0.0\n";
+        let clean = Config::from_toml_str(quiet).unwrap();
+        let offset =
+            Config::from_toml_str(&format!("{quiet}[sim.sensor]\noffset_n = 10.0\n")).unwrap();
+        assert!(InsoleSensors::configured(&offset));
+        let (mut a, mut b) = (Simulator::new(&clean).unwrap(), Simulator::new(&offset).unwrap());
+        assert!(b.walker_sensors.is_some());
+        let sum = |c: &[f32; INSOLE_CHANNELS]| c.iter().map(|&v| v as f64).sum::<f64>();
+        let mut diffs = [Vec::new(), Vec::new()];
+        for k in 1..=3000u64 {
+            let (x, y) = (a.step(k * 1_000_000), b.step(k * 1_000_000));
+            assert_eq!(x.truth.gait_state, y.truth.gait_state, "cycle {k}");
+            diffs[0].push(sum(&y.sensor.insole_prosthesis_n) - sum(&x.sensor.insole_prosthesis_n));
+            diffs[1].push(sum(&y.sensor.insole_sound_n) - sum(&x.sensor.insole_sound_n));
+        }
+        // Each foot's sum is the clean one plus the seeded ±10 N offset, in every frame (f32
+        // channels: rounding well below 0.01 N), loaded or not.
+        for d in &diffs {
+            let o = d[0];
+            assert!((o.abs() - 10.0).abs() < 1e-2, "offset {o}");
+            assert!(
+                d.iter().all(|v| (v - o).abs() < 1e-2),
+                "{:?}",
+                (o, d.iter().fold(0.0f64, |m, v| m.max((v - o).abs())))
+            );
+        }
     }
 
     #[test]

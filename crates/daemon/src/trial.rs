@@ -396,13 +396,7 @@ pub struct TrialTruth {
 pub struct TrialDrive {
     pub trial: Trial,
     pub clock: TrialClock,
-    insole: Insole,
-    models: [SensorModel; 2],
-    stuck_channel: Option<usize>,
-    stuck_from_s: f64,
-    last: [[f32; INSOLE_CHANNELS]; 2],
-    /// The stuck channel's value, frozen at `stuck_from_s`.
-    stuck_value: f32,
+    sensors: InsoleSensors,
     idx: usize,
     ev: usize,
     /// Index of the first event at or after the playback start.
@@ -424,32 +418,9 @@ impl TrialDrive {
                 trial.path.display()
             );
         }
-        let c = &s.sensor;
-        let figures = SensorFigures {
-            offset_n: c.offset_n,
-            drift_n_per_s: c.drift_n_per_min / 60.0,
-            gain_error: c.gain_error,
-            noise_sd_n: c.noise_sd_n,
-            quantum_n: c.quantum_n,
-            saturation_n: if c.saturation_n > 0.0 { c.saturation_n } else { f64::INFINITY },
-            drop_probability: c.drop_probability,
-        };
-        let seed = s.seed.wrapping_mul(2);
         let clock = TrialClock::of(cfg);
         let ev_start = trial.events.partition_point(|e| e.t_s < clock.at(0.0).max(t0));
-        Ok(Self {
-            trial,
-            clock,
-            insole: Insole::default(),
-            models: [SensorModel::seeded(figures, seed), SensorModel::seeded(figures, seed + 1)],
-            stuck_channel: usize::try_from(c.stuck_channel).ok(),
-            stuck_from_s: c.stuck_from_s,
-            last: [[0.0; INSOLE_CHANNELS]; 2],
-            stuck_value: 0.0,
-            idx: 0,
-            ev: ev_start,
-            ev_start,
-        })
+        Ok(Self { trial, clock, sensors: InsoleSensors::new(cfg), idx: 0, ev: ev_start, ev_start })
     }
 
     /// Whether simulated time `t_s` is past the segment's end.
@@ -539,9 +510,80 @@ impl TrialDrive {
         prosthesis: &mut [f32; INSOLE_CHANNELS],
         sound: &mut [f32; INSOLE_CHANNELS],
     ) {
-        let (lo, hi) = self.insole.layout.cop_range_m();
         let cop_p = if x.cop_prosthesis_m.is_finite() { x.cop_prosthesis_m } else { COP_START_M };
         let feet = [(x.force_prosthesis_n, cop_p), (x.force_sound_n, SOUND_COP_FROM_HEEL_M)];
+        self.sensors.read(t_s, feet, prosthesis, sound);
+    }
+}
+
+/// The two insoles read through the `[sim.sensor]` models (module docs, "Insoles through the
+/// sensor models"): a recorded trial's, and the embedded walker's when any `[sim.sensor]` key is
+/// set ([`InsoleSensors::configured`]). Fixed size; no allocation per sample.
+#[derive(Debug, Clone)]
+pub struct InsoleSensors {
+    insole: Insole,
+    models: [SensorModel; 2],
+    stuck_channel: Option<usize>,
+    stuck_from_s: f64,
+    last: [[f32; INSOLE_CHANNELS]; 2],
+    /// The stuck channel's value, frozen at `stuck_from_s`.
+    stuck_value: f32,
+}
+
+impl InsoleSensors {
+    /// From `[sim.sensor]` and `sim.seed` (the prosthesis foot's model seeded `2·seed`, the
+    /// sound foot's `2·seed + 1`).
+    pub fn new(cfg: &Config) -> Self {
+        let s = &cfg.sim;
+        let c = &s.sensor;
+        let figures = SensorFigures {
+            offset_n: c.offset_n,
+            drift_n_per_s: c.drift_n_per_min / 60.0,
+            gain_error: c.gain_error,
+            noise_sd_n: c.noise_sd_n,
+            quantum_n: c.quantum_n,
+            saturation_n: if c.saturation_n > 0.0 { c.saturation_n } else { f64::INFINITY },
+            drop_probability: c.drop_probability,
+        };
+        let seed = s.seed.wrapping_mul(2);
+        Self {
+            insole: Insole::default(),
+            models: [SensorModel::seeded(figures, seed), SensorModel::seeded(figures, seed + 1)],
+            stuck_channel: usize::try_from(c.stuck_channel).ok(),
+            stuck_from_s: c.stuck_from_s,
+            last: [[0.0; INSOLE_CHANNELS]; 2],
+            stuck_value: 0.0,
+        }
+    }
+
+    /// Whether any `[sim.sensor]` key differs from its default (all 0, no stuck channel): only
+    /// then does the embedded walker read its insoles through the models.
+    pub fn configured(cfg: &Config) -> bool {
+        let c = &cfg.sim.sensor;
+        [
+            c.offset_n,
+            c.drift_n_per_min,
+            c.gain_error,
+            c.noise_sd_n,
+            c.quantum_n,
+            c.saturation_n,
+            c.drop_probability,
+        ]
+        .iter()
+        .any(|&v| v != 0.0)
+            || c.stuck_channel >= 0
+    }
+
+    /// The two insoles' 64 channels at simulated time `t_s` from each foot's true force `F`, N,
+    /// and CoP from the heel, m (`feet` = prosthesis, sound; module docs).
+    pub fn read(
+        &mut self,
+        t_s: f64,
+        feet: [(f64, f64); 2],
+        prosthesis: &mut [f32; INSOLE_CHANNELS],
+        sound: &mut [f32; INSOLE_CHANNELS],
+    ) {
+        let (lo, hi) = self.insole.layout.cop_range_m();
         for (k, &(force, cop)) in feet.iter().enumerate() {
             let m = &mut self.models[k];
             let y = m.read(t_s, force);
@@ -870,7 +912,7 @@ mod tests {
         // g·F ± 10 ± 3 N (signs seeded), summed exactly over the 64 channels.
         let c = cfg("[sim.sensor]\noffset_n = 10.0\ndrift_n_per_min = 6.0\ngain_error = 0.2\n");
         let mut d = TrialDrive::new(&c).unwrap();
-        let (o, dr, g) = (d.models[0].offset_n, d.models[0].drift_n_per_s, d.models[0].gain);
+        let (o, dr, g) = (d.sensors.models[0].offset_n, d.sensors.models[0].drift_n_per_s, d.sensors.models[0].gain);
         assert_eq!((o.abs(), g.max(2.0 - g)), (10.0, 1.2));
         let x = TrialSample {
             force_prosthesis_n: 600.0,
@@ -883,7 +925,7 @@ mod tests {
         let sum = |v: &[f32]| v.iter().map(|&c| c as f64).sum::<f64>();
         let want = g * 600.0 + o + dr * 30.0;
         assert!((sum(&p) - want).abs() < 1e-3, "{} vs {want}", sum(&p));
-        let m = &d.models[1];
+        let m = &d.sensors.models[1];
         let want_s = m.gain * -12.0 + m.offset_n + m.drift_n_per_s * 30.0;
         assert!((sum(&s) - want_s).abs() < 1e-3, "{} vs {want_s}", sum(&s));
         // Clean: the prosthesis insole reads the trial's force and CoP (knee-core's read).

@@ -99,6 +99,8 @@ fn walk_in(r: &mut Rig) {
     r.l.until(Duration::from_secs(40), "walking at full torque", |s| {
         s.mode == mode::RUNNING && s.heel_strikes >= 2 && s.torque_scale == 1.0
     });
+    // A few hundred frames at full torque before the caller changes anything.
+    r.l.poll_for(Duration::from_millis(400));
 }
 
 /// Checks `desired == f · τ_ref(phase)` exactly on every RUNNING frame of `frames`; returns how
