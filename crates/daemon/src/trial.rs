@@ -912,7 +912,11 @@ mod tests {
         // g·F ± 10 ± 3 N (signs seeded), summed exactly over the 64 channels.
         let c = cfg("[sim.sensor]\noffset_n = 10.0\ndrift_n_per_min = 6.0\ngain_error = 0.2\n");
         let mut d = TrialDrive::new(&c).unwrap();
-        let (o, dr, g) = (d.sensors.models[0].offset_n, d.sensors.models[0].drift_n_per_s, d.sensors.models[0].gain);
+        let (o, dr, g) = (
+            d.sensors.models[0].offset_n,
+            d.sensors.models[0].drift_n_per_s,
+            d.sensors.models[0].gain,
+        );
         assert_eq!((o.abs(), g.max(2.0 - g)), (10.0, 1.2));
         let x = TrialSample {
             force_prosthesis_n: 600.0,
