@@ -5,7 +5,11 @@
 //!
 //! Scoring window: from the first true heel strike after the daemon's first detected heel strike
 //! (the state machine starts in its fallback and needs one sound-leg single support to lock on)
-//! to the end of walking.
+//! and after the torque ramp-in has reached full torque (the first RUNNING status with
+//! `torque_scale` = 1: with `reference.ramp_in_strides` = N the first ⌈N⌉ strides deliver part of
+//! the reference, and the ankle's torque against the full reference would count the ramp as an
+//! error), to the end of walking. The walk adds those ⌈N⌉ strides ([`ramp_in_strides`]) to the
+//! ones asked for, so `--strides` are still scored; the summary names the strides excluded.
 //! * **Gait events**: each true prosthesis heel strike is matched to the nearest detected one
 //!   within ±[`HEEL_STRIKE_MATCH_WINDOW_NS`] (150 ms); found / missed / spurious and the timing
 //!   error.
@@ -34,7 +38,8 @@
 //!   simulator's `command_latency_ns`, the same as the sensor-to-command latency above), the
 //!   commands applied in the same period as their sample and those late past
 //!   `sim.apply_offset_us` (`TruthFrame::commands_applied_in_period`, `commands_late`), and the
-//!   daemon's missed samples (from its exit line).
+//!   daemon's missed samples after the driver's first frame and, apart, its start-up cycles
+//!   waiting for that frame (both from its exit line).
 //! * **A recorded trial** (`--trial FILE`, `[sim.trial]`): the same figures, the truth coming from
 //!   the trial's events, plus `crate::trial::score`: each foot's heel strikes and toe-offs by the
 //!   reacting cycle against the trial's events within 40 ms, spurious ones, the fallback share and
@@ -198,12 +203,22 @@ impl PowerComparison {
 /// (`ankle_core::maccepa::DEFAULT_STRIDE_SAMPLES` = 2000 agrees with 5000 to 0.2 %).
 pub const IDEAL_STRIDE_SAMPLES: usize = 1000;
 
+/// The strides a walk adds before its scored ones for the torque ramp-in:
+/// ⌈`reference.ramp_in_strides`⌉ (module docs, "Scoring window").
+pub fn ramp_in_strides(cfg: &Config) -> u64 {
+    let n = cfg.reference.ramp_in_strides;
+    if n.is_finite() && n > 0.0 { n.ceil() as u64 } else { 0 }
+}
+
 /// The scored run.
 #[derive(Debug, Clone, Default)]
 pub struct WalkSummary {
     pub motor: String,
     pub strides_walked: u64,
     pub strides_scored: u64,
+    /// Strides walked after the daemon's first heel strike but before the scoring window because
+    /// the torque ramp-in had not reached full torque (module docs, "Scoring window").
+    pub ramp_in_strides_excluded: u64,
     pub heel_strikes_true: usize,
     pub heel_strikes_found: usize,
     pub heel_strikes_spurious: usize,
@@ -242,6 +257,12 @@ pub struct WalkSummary {
     pub commands_late: u64,
     /// The daemon's missed-sample cycles (its exit line; 0 if absent).
     pub missed_samples: u64,
+    /// The daemon's cycles waiting for the driver's first frame (start-up; its exit line).
+    pub waiting_for_driver_cycles: u64,
+    /// The daemon's cycles after the one that used the driver's last frame: the walk's end (the
+    /// simulator exits first, then the daemon is stopped), each a missed-sample cycle with the
+    /// sensor trigger though no fault.
+    pub cycles_after_driver_exit: u64,
     pub cycles: usize,
     pub lost_status: u64,
     pub final_mode: u32,
@@ -294,7 +315,7 @@ pub fn run_and_record(opts: &WalkOptions) -> anyhow::Result<Recording> {
     let mut daemon = spawn(&opts.ankled, &daemon_args)?;
     let mut sim_args = common.clone();
     sim_args.push("--strides".into());
-    sim_args.push((opts.strides + 1).to_string());
+    sim_args.push((opts.strides + 1 + ramp_in_strides(&opts.config)).to_string());
     sim_args.extend(opts.sim_args.iter().cloned());
     let mut sim = match spawn(&opts.sim, &sim_args) {
         Ok(c) => c,
@@ -563,12 +584,13 @@ pub fn ideal_et_share(cfg: &Config, n: usize) -> Option<Vec<f64>> {
 /// one-period pipeline as the driver has it: at each tick the driver samples (frame `k`), the
 /// controller steps on that frame, and the driver applies its command for the physics of the
 /// period that follows (`k → k+1`), so every command acts within the period of its sample.
-/// Walks `strides` after the warm-up stride, deterministic (the configuration's seed), faster
+/// Walks `strides` after the warm-up stride and the ramp-in's ([`ramp_in_strides`]), deterministic (the configuration's seed), faster
 /// than real time; the recording scores with [`score`] like a process walk's (no timing figures).
 pub fn record_in_process(cfg: &Config, strides: u64) -> anyhow::Result<Recording> {
     let mut ctl = crate::controller::Controller::new(cfg)?;
     let mut sim = crate::sim::Simulator::new(cfg)?;
     let period = (1e9 / cfg.sim.rate_hz) as u64;
+    let strides = strides + ramp_in_strides(cfg);
     // A generous bound: standing, then every stride at its longest (+50 %).
     let max_cycles = ((cfg.sim.stand_s + 1.5 * (strides + 2) as f64 * cfg.sim.stride_s)
         * cfg.sim.rate_hz) as u64;
@@ -616,11 +638,21 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
         .map(|w| w[1].t_ns)
         .collect();
     let Some(&first_det) = det_hs.first() else { return s };
-    let Some(&(t_start, stride_start)) =
-        true_hs.iter().find(|(t, _)| *t + HEEL_STRIKE_MATCH_WINDOW_NS >= first_det)
+    let first_true_after =
+        |t0: u64| true_hs.iter().copied().find(|(t, _)| *t + HEEL_STRIKE_MATCH_WINDOW_NS >= t0);
+    let Some((_, stride_first)) = first_true_after(first_det) else { return s };
+    // Full torque: the ramp-in over (module docs, "Scoring window").
+    let Some(full) = rec
+        .status
+        .iter()
+        .find(|st| st.t_ns >= first_det && st.mode == mode::RUNNING && st.torque_scale >= 1.0)
     else {
         return s;
     };
+    let Some((t_start, stride_start)) = first_true_after(full.t_ns.max(first_det)) else {
+        return s;
+    };
+    s.ramp_in_strides_excluded = stride_start.saturating_sub(stride_first);
     let t_end = true_hs.last().map_or(t_start, |h| h.0);
     s.strides_scored = s.strides_walked.saturating_sub(stride_start);
     let in_win = |t: u64| t >= t_start && t < t_end;
@@ -827,6 +859,13 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
         s.commands_late = t.commands_late;
     }
     s.missed_samples = missed_samples(&rec.daemon_stderr).unwrap_or(0);
+    s.waiting_for_driver_cycles =
+        exit_line_count(&rec.daemon_stderr, "waiting for the driver ").unwrap_or(0);
+    if let Some(last) = truth.last()
+        && let Some(i) = rec.status.iter().position(|st| st.sensor_seq == last.seq)
+    {
+        s.cycles_after_driver_exit = (rec.status.len() - i - 1) as u64;
+    }
     s
 }
 
@@ -917,8 +956,13 @@ pub fn plot_png(rec: &Recording, cfg: &Config) -> Vec<u8> {
 
 /// The daemon's missed-sample count from its exit line (`… missed samples N; …`).
 pub fn missed_samples(stderr: &str) -> Option<u64> {
+    exit_line_count(stderr, "missed samples ")
+}
+
+/// The count after `label` in the daemon's exit line (`… <label>N …; …`).
+pub fn exit_line_count(stderr: &str, label: &str) -> Option<u64> {
     let line = stderr.lines().rev().find(|l| l.contains("ankled: stopped after"))?;
-    line.split("missed samples ").nth(1)?.split(';').next()?.trim().parse().ok()
+    line.split(label).nth(1)?.split([';', ' ']).next()?.trim().parse().ok()
 }
 
 fn mode_name(m: u32) -> &'static str {
@@ -931,9 +975,17 @@ impl fmt::Display for WalkSummary {
         writeln!(f, "ankled walk — simulated prosthesis over iceoryx2, motor {}", self.motor)?;
         writeln!(
             f,
-            "strides: {} walked, {} scored (true stride {:.3} s, daemon's estimate {:.3} s)",
+            "strides: {} walked, {} scored{} (true stride {:.3} s, daemon's estimate {:.3} s)",
             self.strides_walked,
             self.strides_scored,
+            if self.ramp_in_strides_excluded > 0 {
+                format!(
+                    ", the {} of the torque ramp-in before them excluded",
+                    self.ramp_in_strides_excluded
+                )
+            } else {
+                String::new()
+            },
             self.stride_true_mean_s,
             self.stride_estimate_s
         )?;
@@ -1102,12 +1154,15 @@ impl fmt::Display for WalkSummary {
             writeln!(
                 f,
                 "applied in the same period: {} of {} samples ({:.2} %), {} late past the apply \
-                 offset; missed samples {}",
+                 offset; missed samples {} after the driver's first frame ({} of them after its \
+                 last frame, the walk's end), and {} start-up cycles waiting for that first frame",
                 self.applied_in_period,
                 samples,
                 100.0 * self.applied_in_period as f64 / samples as f64,
                 self.commands_late,
-                self.missed_samples
+                self.missed_samples,
+                self.cycles_after_driver_exit.min(self.missed_samples),
+                self.waiting_for_driver_cycles
             )?;
         } else {
             // The timer trigger: the driver applies each command at its next tick.

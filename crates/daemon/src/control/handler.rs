@@ -6,7 +6,7 @@ use super::peer::PeerCred;
 use super::protocol::{
     ErrorKind, RecordAction, Reply, Request, StatusReply, TareFoot, True, TunableInfo,
 };
-use crate::config::Config;
+use crate::config::{Config, STATE_DIRECTORY_PLACEHOLDER};
 use crate::fitting::{self, Foot, TareOutcome, TareRequest};
 use crate::journal::RateLimit;
 use crate::loop_shared::{LoopShared, Snapshot};
@@ -195,8 +195,16 @@ impl Handler {
         let Some(path) = inner.cfg.control.overlay_path_for(&inner.cfg.instance.name) else {
             return Reply::error(
                 ErrorKind::SaveFailed,
-                "no overlay to save to: config key `control.overlay_path` is \"\" (set it, e.g. \
-                 \"/var/lib/ankled/{instance}.fit.toml\", and restart)",
+                format!(
+                    "no overlay to save to: config key `control.overlay_path` is {:?}{} (set it, \
+                     e.g. \"/var/lib/ankled/{{instance}}.fit.toml\", and restart)",
+                    inner.cfg.control.overlay_path,
+                    if inner.cfg.control.overlay_path.contains(STATE_DIRECTORY_PLACEHOLDER) {
+                        " and $STATE_DIRECTORY is not set (systemd's StateDirectory= sets it)"
+                    } else {
+                        ""
+                    }
+                ),
             );
         };
         let text = fitting::overlay_text(&inner.cfg, &format!("by {}", by(peer)));
@@ -328,6 +336,7 @@ pub fn status_reply(s: &Snapshot) -> Reply {
             sample_to_command_p50_us: s.sample_to_command.p50_ns as f64 / 1e3,
             sample_to_command_p99_us: s.sample_to_command.p99_ns as f64 / 1e3,
             missed_samples: s.missed_samples,
+            waiting_for_driver_cycles: s.waiting_for_driver_cycles,
             torque_ramp: 1.0,
             sample_to_command_p999_us: s.sample_to_command.p999_ns as f64 / 1e3,
             sample_to_applied_p50_us: s.driver.map(|d| d.sample_to_applied.p50_ns as f64 / 1e3),
@@ -360,6 +369,7 @@ mod tests {
                 ..Summary::default()
             },
             missed_samples: 3,
+            waiting_for_driver_cycles: 4,
             recorder_dropped: 0,
             recording: false,
             degraded_bits: 0,
@@ -393,6 +403,7 @@ mod tests {
             (41.0, 90.0)
         );
         assert_eq!(status.missed_samples, 3);
+        assert_eq!(status.waiting_for_driver_cycles, 4);
         assert_eq!(status.sample_to_command_p999_us, 150.0);
         // No driver-side figures: null, not 0 (a 0 µs latency would be a claim).
         assert_eq!((status.sample_to_applied_p50_us, status.applied_in_period), (None, None));
@@ -463,9 +474,11 @@ mod tests {
         assert!(m.contains("1.5") && m.contains("(0, 1]"), "{m}");
         let (k, _) = kind(block_on(h.answer(Request::Record { action: RecordAction::Start })));
         assert_eq!(k, ErrorKind::NoRecorder);
-        // The default configuration names no overlay: `save` says which key to set.
+        // The default configuration's overlay is under systemd's state folder; outside the unit
+        // (no $STATE_DIRECTORY here) `save` says which key to set and what is missing.
+        assert!(std::env::var_os("STATE_DIRECTORY").is_none(), "tests run outside the unit");
         let (k, m) = kind(block_on(h.answer(Request::Save)));
         assert_eq!(k, ErrorKind::SaveFailed);
-        assert!(m.contains("control.overlay_path"), "{m}");
+        assert!(m.contains("control.overlay_path") && m.contains("$STATE_DIRECTORY"), "{m}");
     }
 }
