@@ -231,7 +231,10 @@ fn out_of_descriptors_the_control_plane_backs_off_and_answers_again_afterwards()
     assert!(out.status.success(), "ctl status: {}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["mode"], "running");
-    assert!(took < Duration::from_secs(4), "status took {took:?}");
+    // What this proves is recovery (a wedged accept loop never answers); the backoff ceiling is
+    // 1 s, the rest is starting `ankled ctl` and the backlog on a loaded 2-core VM (4.1 s seen
+    // once in CI beside a release walk): a generous bound.
+    assert!(took < Duration::from_secs(10), "status took {took:?}");
     assert!(
         r.daemon.wait_line(Duration::from_secs(2), &["accept works again after"]).is_some(),
         "{}",
