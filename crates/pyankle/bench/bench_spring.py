@@ -11,33 +11,22 @@ at each solver's k with numpy, so the two are compared on the same footing.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
-import cvxpy as cp
 import numpy as np
 
 import pyankle
+
+# Eq 8 and its CVXPY LP, shared with benches/spring_vs_cvxpy.py.
+sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "benches"))
+from eq8_cvxpy import cvxpy_solve, eq8  # noqa: E402
 
 
 def data(p: int):
     g = pyankle.GaitCycle.winter1991().scaled(mass_kg=80, stride_s=1.0).resampled(p)
     return g.ankle_angle_rad, g.ankle_velocity_rad_s, g.ankle_torque_nm, 1.0 / p
-
-
-def eq8(th, thd, tq, dt, k, w):
-    ta = tq + np.polynomial.polynomial.polyval(th, k)
-    pa = ta * thd
-    return w[0] * np.sum(np.maximum(pa, 0)) * dt + w[1] * max(np.max(pa), 0) + w[2] * np.max(np.abs(ta))
-
-
-def cvxpy_solve(th, thd, tq, dt, n, w):
-    scale = float(np.max(np.abs(th)))
-    k = cp.Variable(n + 1)
-    ta = tq + np.vander(th / scale, n + 1, increasing=True) @ k
-    pa = cp.multiply(thd, ta)
-    obj = w[0] * dt * cp.sum(cp.pos(pa)) + w[1] * cp.max(cp.pos(pa)) + w[2] * cp.max(cp.abs(ta))
-    cp.Problem(cp.Minimize(obj)).solve(solver="CLARABEL")
-    return k.value / scale ** np.arange(n + 1)
 
 
 def timed(f, repeats):
