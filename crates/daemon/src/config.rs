@@ -335,6 +335,13 @@ pub struct LoopConfig {
     /// With the lock: the age of the sensor frame at wake-up the loop aims at, µs, in
     /// [0, period).
     pub sensor_phase_offset_us: f64,
+    /// Sensor trigger: the most the loop busy-waits for each sample, µs, in [0, period / 2]
+    /// ([`crate::sample_clock`]); 0 = never (it sleeps until the driver's signal). Ignored with
+    /// the timer trigger.
+    pub sample_spin_us: f64,
+    /// Sensor trigger: how long before the sample is due the busy-wait starts, µs, at most
+    /// `sample_spin_us`.
+    pub sample_spin_lead_us: f64,
 }
 
 /// `[user]`.
@@ -985,6 +992,9 @@ pub static RULES: &[Rule] = &[
         Bounds::Daemon(Range::closed_open(0.0, 1e5)),
         loop_.sensor_phase_offset_us
     ),
+    // Half a period at the slowest loop rate (10 Hz); the actual period is a cross rule.
+    rule!("loop.sample_spin_us", Unit::Same("µs"), daemon(0.0, 5e4), loop_.sample_spin_us),
+    rule!("loop.sample_spin_lead_us", Unit::Same("µs"), daemon(0.0, 5e4), loop_.sample_spin_lead_us),
     // The reference's per-kg torques are from adults (Winter); 250 kg is the heaviest user the
     // contact thresholds allow for (knee-core CONTACT_THRESHOLD_N).
     rule!("user.mass_kg", Unit::Same("kg"), daemon(20.0, 250.0), user.mass_kg),
@@ -1514,6 +1524,31 @@ pub static CROSS_RULES: &[(&str, CrossRule)] = &[
             period_us,
             "1e6 / loop.rate_hz",
         )
+    }),
+    ("the busy-wait is at most half a period, its lead at most the busy-wait", |c| {
+        let half_us = 0.5e6 / c.loop_.rate_hz;
+        let (spin, lead) = (c.loop_.sample_spin_us, c.loop_.sample_spin_lead_us);
+        if spin > half_us {
+            return bound(
+                "loop.sample_spin_us",
+                spin,
+                format!(
+                    "must be at most half a loop period, 0.5e6 / loop.rate_hz = {half_us} µs (the \
+                     loop leaves the CPU to others for most of each period)"
+                ),
+            );
+        }
+        if lead > spin {
+            return bound(
+                "loop.sample_spin_lead_us",
+                lead,
+                format!(
+                    "must be at most loop.sample_spin_us = {spin} (the busy-wait starts the lead \
+                     before the sample is due and lasts at most loop.sample_spin_us)"
+                ),
+            );
+        }
+        Ok(())
     }),
     ("the phase lock is for the timer trigger only", |c| {
         if c.loop_.sensor_phase_lock && c.loop_.trigger == "sensor" {

@@ -52,6 +52,7 @@ pub use crate::loop_shared::LoopShared;
 use crate::loop_shared::ModeChange;
 use crate::phase_lock::PhaseLock;
 use crate::rt::{self, RtOutcome, RtRequest};
+use crate::sample_clock::SampleClock;
 use crate::tunables::TunableUpdate;
 use crate::{notify, transport};
 use ankle_log::queue::{Consumer, Producer};
@@ -126,8 +127,26 @@ pub struct RunReport {
     /// Cycles of that path before the driver's first frame
     /// ([`LoopShared::waiting_for_driver_cycles`]).
     pub waiting_for_driver_cycles: u64,
+    /// Fresh samples the busy-wait caught ([`LoopShared::samples_caught_spinning`]).
+    pub samples_caught_spinning: u64,
+    /// Busy-wait time in all, ns ([`LoopShared::spin_ns`]).
+    pub spin_ns: u64,
+    /// The loop period, ns.
+    pub period_ns: u64,
     pub warnings: Vec<String>,
     pub recorder_dropped: u64,
+}
+
+impl RunReport {
+    /// The share of the run's time the loop spent busy-waiting (`spin_ns` over the cycles'
+    /// nominal time), 0–1.
+    pub fn spin_share(&self) -> f64 {
+        if self.cycles == 0 || self.period_ns == 0 {
+            0.0
+        } else {
+            self.spin_ns as f64 / (self.cycles as f64 * self.period_ns as f64)
+        }
+    }
 }
 
 /// Runs the daemon until the control loop ends (signal or `max_cycles`).
@@ -240,6 +259,9 @@ pub fn run(cfg: Config, controller: Controller, opts: RunOptions) -> anyhow::Res
         sample_to_command: shared.sample_to_command.summary(),
         missed_samples: shared.missed_samples.load(Relaxed),
         waiting_for_driver_cycles: shared.waiting_for_driver_cycles.load(Relaxed),
+        samples_caught_spinning: shared.samples_caught_spinning.load(Relaxed),
+        spin_ns: shared.spin_ns.load(Relaxed),
+        period_ns,
         warnings: outcome.warnings,
         recorder_dropped: dropped,
     };
@@ -333,19 +355,49 @@ fn control_thread(
     let mut waiting_for_driver = 0u64;
     // Whether any sensor frame has arrived from the driver (in either trigger).
     let mut driver_seen = false;
+    // The sensor trigger's busy-wait (`loop.sample_spin_us`, crate::sample_clock).
+    let spin = (cfg.loop_.sample_spin_us * 1e3) as u64;
+    let lead = (cfg.loop_.sample_spin_lead_us * 1e3) as u64;
+    let mut clock = SampleClock::new(period);
+    let mut last_sample = 0u64;
+    let (mut caught_spinning, mut spin_total) = (0u64, 0u64);
     loop {
         let (wake, late) = if let Some((listener, _)) = events.as_ref() {
             // Sensor trigger: wait for a fresh sample up to the expected one + the margin.
             let until = deadline + margin;
             let mut fresh = false;
             let mut now = rt::now_ns();
-            while now < until {
-                if transport::wait_event_until(listener, until)
-                    && transport::newest(&sub, &mut sensor) > 0
-                    && {
-                        driver_seen = true;
-                        sensor.seq != used_seq
+            // The busy-wait window around the sample's due time (module docs), from the
+            // estimate of the driver's phase; asleep in `ppoll` up to its start.
+            let window = (spin > 0).then(|| clock.due_after(last_sample.max(now.saturating_sub(period / 2)))).flatten();
+            if let Some(due) = window {
+                let start = due.saturating_sub(lead);
+                let end = (start + spin).min(until);
+                while now < start {
+                    if transport::wait_event_until(listener, start)
+                        && take_fresh(&sub, &mut sensor, used_seq, &mut driver_seen)
+                    {
+                        fresh = true;
+                        break;
                     }
+                    now = rt::now_ns();
+                }
+                now = rt::now_ns();
+                let spin_from = now;
+                while !fresh && now < end {
+                    if take_fresh(&sub, &mut sensor, used_seq, &mut driver_seen) {
+                        fresh = true;
+                        caught_spinning += 1;
+                    } else {
+                        std::hint::spin_loop();
+                    }
+                    now = rt::now_ns();
+                }
+                spin_total += now.saturating_sub(spin_from);
+            }
+            while !fresh && now < until {
+                if transport::wait_event_until(listener, until)
+                    && take_fresh(&sub, &mut sensor, used_seq, &mut driver_seen)
                 {
                     fresh = true;
                     now = rt::now_ns();
@@ -355,6 +407,8 @@ fn control_thread(
             }
             if fresh {
                 deadline = now + period;
+                last_sample = sensor.t_sample_ns;
+                clock.observe(last_sample);
                 (now, now.saturating_sub(sensor.t_sample_ns))
             } else {
                 // The missed-sample path (module docs): a miss once the driver has published,
@@ -479,6 +533,8 @@ fn control_thread(
         sh.overruns.store(overruns, Relaxed);
         sh.missed_samples.store(missed_samples, Relaxed);
         sh.waiting_for_driver_cycles.store(waiting_for_driver, Relaxed);
+        sh.samples_caught_spinning.store(caught_spinning, Relaxed);
+        sh.spin_ns.store(spin_total, Relaxed);
         sh.lateness.record(late);
         // Receive → command published (the status field's definition).
         last_compute = published.saturating_sub(wake);
@@ -492,6 +548,22 @@ fn control_thread(
     }
     sh.done.store(true, Relaxed);
     (cycles, opts.recorder.as_ref().map_or(0, |r| r.dropped()))
+}
+
+/// Takes the newest frame into `sensor` if the driver published one since; true if its sequence
+/// is new (not `used_seq`). Notes in `driver_seen` that the driver has published. Shared memory
+/// only: no system call, no allocation (the busy-wait's poll, [`crate::sample_clock`]).
+fn take_fresh(
+    sub: &iceoryx2::port::subscriber::Subscriber<transport::Svc, SensorFrame, ()>,
+    sensor: &mut SensorFrame,
+    used_seq: u64,
+    driver_seen: &mut bool,
+) -> bool {
+    if transport::newest(sub, sensor) == 0 {
+        return false;
+    }
+    *driver_seen = true;
+    sensor.seq != used_seq
 }
 
 /// The supervisor's reader of the driver-side timing (sample → command applied, applied in

@@ -32,6 +32,7 @@ pub mod plot;
 pub mod preflight;
 pub mod recorder;
 pub mod replay;
+pub mod sample_clock;
 pub mod rt;
 pub mod safety;
 pub mod si;

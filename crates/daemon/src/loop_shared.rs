@@ -84,6 +84,11 @@ pub struct LoopShared {
     /// Cycles of the missed-sample path before the driver's first frame (start-up: the driver
     /// not up yet), counted apart from [`LoopShared::missed_samples`].
     pub waiting_for_driver_cycles: AtomicU64,
+    /// Cycles whose fresh sample the sensor trigger's busy-wait caught (`loop.sample_spin_us`,
+    /// [`crate::sample_clock`]); the others were woken by the driver's signal.
+    pub samples_caught_spinning: AtomicU64,
+    /// Time the loop spent busy-waiting, ns, in all.
+    pub spin_ns: AtomicU64,
     /// Set once the loop has exited (the control plane stops then).
     pub done: AtomicBool,
     /// Newest gait state (`ankle_msgs::gait_state`).
@@ -149,6 +154,10 @@ pub struct Snapshot {
     pub missed_samples: u64,
     /// [`LoopShared::waiting_for_driver_cycles`].
     pub waiting_for_driver_cycles: u64,
+    /// [`LoopShared::samples_caught_spinning`].
+    pub samples_caught_spinning: u64,
+    /// [`LoopShared::spin_ns`].
+    pub spin_ns: u64,
     pub recorder_dropped: u64,
     pub recording: bool,
     pub degraded_bits: u32,
@@ -181,6 +190,8 @@ impl LoopShared {
             sample_to_command: self.sample_to_command.summary(),
             missed_samples: self.missed_samples.load(Relaxed),
             waiting_for_driver_cycles: self.waiting_for_driver_cycles.load(Relaxed),
+            samples_caught_spinning: self.samples_caught_spinning.load(Relaxed),
+            spin_ns: self.spin_ns.load(Relaxed),
             recorder_dropped: self.recorder_dropped.load(Relaxed),
             recording: self.recording.load(Relaxed),
             degraded_bits: self.degraded.load(Relaxed),

@@ -45,6 +45,16 @@
 //!   applied), else the sample counts late (`commands_late`) and its command, if it comes, is
 //!   applied at the next tick. The command deadline still governs going safe. With `"timer"` the
 //!   driver neither signals nor waits: the command is read at the next tick.
+//! * **Stamp to publish.** A real driver's sample is in its memory when the bus transfer ends;
+//!   the world does not take compute time to move. The simulator's does, so `run_process` runs
+//!   the half of the next step that no command changes, the walker with both insoles through
+//!   their models, the reference and the trial's truth ([`Simulator::prepare`]), while it waits
+//!   out the period, and at the tick stamps the sample and runs only the half that depends on
+//!   the last command (locks, motor and lever, the load cell) before publishing. The physics is
+//!   the same step either way (the walker's half is the start of the next step, whenever it
+//!   runs); only the random draws come in another order (a step's insole noise before its
+//!   angle and load-cell noise). Measured (`cargo bench -p ankle-benches --bench controller --
+//!   sim`, release, this VM): a whole step 15–21 µs, the half after the tick 0.6 µs.
 //! * **Fault injection** (`--inject KIND@SECONDS`) for the fault tests.
 //! * **Recorded trial** (`[sim.trial] file`, `--trial FILE`): the joints, both insoles (through
 //!   the `[sim.sensor]` models) and the truth (state, strides, reference torque) come from the
@@ -344,6 +354,23 @@ pub struct Simulator {
     trial: Option<Box<TrialDrive>>,
     /// The walker's insoles through the `[sim.sensor]` models, when any is set (module docs).
     walker_sensors: Option<Box<InsoleSensors>>,
+    /// The walker's half of the next step, computed ahead ([`Simulator::prepare`]).
+    prepared: Option<WalkerStep>,
+}
+
+/// The command-independent half of one simulator step: the walker and both insoles, the
+/// reference and the trial's truth ([`Simulator::prepare`]).
+#[derive(Debug, Clone, Copy)]
+struct WalkerStep {
+    standing: bool,
+    theta: f64,
+    knee: f64,
+    trial: Option<(crate::trial::TrialSample, crate::trial::TrialTruth)>,
+    insole_prosthesis: [f32; INSOLE_CHANNELS],
+    insole_sound: [f32; INSOLE_CHANNELS],
+    /// Foot contacts, prosthesis and sound.
+    contacts: (bool, bool),
+    reference_nm: f64,
 }
 
 /// What one simulator cycle produced.
@@ -415,6 +442,7 @@ impl Simulator {
             } else {
                 Some(Box::new(TrialDrive::new(cfg)?))
             },
+            prepared: None,
             walker_sensors: (s.trial.file.is_empty() && InsoleSensors::configured(cfg))
                 .then(|| Box::new(InsoleSensors::new(cfg))),
         })
@@ -516,8 +544,19 @@ impl Simulator {
         self.step(t_ns)
     }
 
-    /// One cycle at monotonic time `t_ns`.
-    pub fn step(&mut self, t_ns: u64) -> SimOutput {
+    /// The walker's half of the next step (its gait phase and stride, both insoles through
+    /// their models, the reference, the trial's truth), which no command changes: `ankle-sim`
+    /// runs it while it waits out the period, so that what lies between a sample's stamp and its
+    /// publication is only the actuator's physics ([`Self::step`]; module docs). Idempotent
+    /// until the next step consumes it; a step without it runs it first.
+    pub fn prepare(&mut self) {
+        if self.prepared.is_none() {
+            self.prepared = Some(self.walker_step());
+        }
+    }
+
+    /// Computes the walker's half of the next step ([`Self::prepare`]).
+    fn walker_step(&mut self) -> WalkerStep {
         let dt = self.dt;
         self.t_s += dt;
         let standing = self.t_s < self.stand_s;
@@ -535,13 +574,61 @@ impl Simulator {
                 self.phase = 0.0;
             }
         }
-        let g = self.gait.sample(self.phase);
         let trial_sample = self.trial.as_mut().map(|d| d.sample(self.t_s));
         let (theta, knee) = match trial_sample {
             Some(x) => (x.ankle_rad, x.knee_rad),
             None if standing => (0.0, 0.0),
-            None => (g.ankle_angle_rad, g.knee_angle_rad),
+            None => {
+                let g = self.gait.sample(self.phase);
+                (g.ankle_angle_rad, g.knee_angle_rad)
+            }
         };
+        let mut ins_p = [0.0f32; INSOLE_CHANNELS];
+        let mut ins_s = [0.0f32; INSOLE_CHANNELS];
+        let contacts = match (self.trial.as_mut(), trial_sample) {
+            (Some(d), Some(x)) => {
+                d.insoles(self.t_s, &x, &mut ins_p, &mut ins_s);
+                (false, false)
+            }
+            _ => match self.feet_through_models(standing, &mut ins_p, &mut ins_s) {
+                Some(contacts) => contacts,
+                None => (
+                    self.foot(self.phase, standing, &mut ins_p),
+                    self.foot((self.phase + SOUND_LEG_PHASE_OFFSET).fract(), standing, &mut ins_s),
+                ),
+            },
+        };
+        let reference_nm = if standing {
+            0.0
+        } else {
+            self.torque_fraction * self.reference.sample(self.phase).ankle_torque_nm
+        };
+        let t_s = self.t_s;
+        let trial = match (self.trial.as_mut(), trial_sample) {
+            (Some(d), Some(x)) => Some((x, d.truth(t_s))),
+            _ => None,
+        };
+        WalkerStep {
+            standing,
+            theta,
+            knee,
+            trial,
+            insole_prosthesis: ins_p,
+            insole_sound: ins_s,
+            contacts,
+            reference_nm,
+        }
+    }
+
+    /// One cycle at monotonic time `t_ns`: the walker's half ([`Self::prepare`], if not run
+    /// ahead), then the locks, the motor and lever against the last command, the sensor frame.
+    pub fn step(&mut self, t_ns: u64) -> SimOutput {
+        let w = match self.prepared.take() {
+            Some(w) => w,
+            None => self.walker_step(),
+        };
+        let dt = self.dt;
+        let (standing, theta, knee) = (w.standing, w.theta, w.knee);
 
         // The command deadline (module docs).
         let cmd_omega = if self.cmd.motor_velocity_rad_s.is_finite() {
@@ -616,23 +703,9 @@ impl Simulator {
             ..SensorFrame::default()
         };
         s.moment_arm_angle_rad = self.quantise(self.motor.phi);
-        let mut ins_p = [0.0f32; INSOLE_CHANNELS];
-        let mut ins_s = [0.0f32; INSOLE_CHANNELS];
-        let (pc, sc) = match (self.trial.as_mut(), trial_sample) {
-            (Some(d), Some(x)) => {
-                d.insoles(self.t_s, &x, &mut ins_p, &mut ins_s);
-                (false, false)
-            }
-            _ => match self.feet_through_models(standing, &mut ins_p, &mut ins_s) {
-                Some(contacts) => contacts,
-                None => (
-                    self.foot(self.phase, standing, &mut ins_p),
-                    self.foot((self.phase + SOUND_LEG_PHASE_OFFSET).fract(), standing, &mut ins_s),
-                ),
-            },
-        };
-        s.insole_prosthesis_n = ins_p;
-        s.insole_sound_n = ins_s;
+        s.insole_prosthesis_n = w.insole_prosthesis;
+        s.insole_sound_n = w.insole_sound;
+        let (pc, sc) = w.contacts;
 
         let true_state = match (pc, sc) {
             _ if standing => gait_state::UNKNOWN,
@@ -641,11 +714,7 @@ impl Simulator {
             (true, true) if self.phase < DOUBLE_SUPPORT_SPLIT_PHASE => gait_state::ES,
             (true, true) => gait_state::LS,
         };
-        let reference = if standing {
-            0.0
-        } else {
-            self.torque_fraction * self.reference.sample(self.phase).ankle_torque_nm
-        };
+        let reference = w.reference_nm;
         let mut truth = TruthFrame {
             gait_state: true_state,
             seq: self.seq,
@@ -666,9 +735,8 @@ impl Simulator {
             et_lock_state: s.et_lock_state,
             ..TruthFrame::default()
         };
-        if let (Some(d), Some(x)) = (self.trial.as_mut(), trial_sample) {
+        if let Some((x, tt)) = w.trial {
             // The trial's truth (`crate::trial` module docs).
-            let tt = d.truth(self.t_s);
             self.trial_strides = tt.strides;
             truth.gait_state = tt.gait_state;
             truth.strides = tt.strides;
@@ -857,6 +925,8 @@ pub fn run_process(cfg: &Config, opts: &SimOptions) -> anyhow::Result<u64> {
         {
             break;
         }
+        // The next step's walker half while the period runs out (`Simulator::prepare`).
+        sim.prepare();
         deadline += period;
     }
     Ok(sim.strides())

@@ -259,6 +259,9 @@ pub struct WalkSummary {
     pub missed_samples: u64,
     /// The daemon's cycles waiting for the driver's first frame (start-up; its exit line).
     pub waiting_for_driver_cycles: u64,
+    /// The sensor trigger's busy-wait (`loop.sample_spin_us`, the daemon's exit line): samples it
+    /// caught and the share of the run's time it spun, %; `None` from a daemon that prints none.
+    pub busy_wait: Option<(u64, f64)>,
     /// The daemon's cycles after the one that used the driver's last frame: the walk's end (the
     /// simulator exits first, then the daemon is stopped), each a missed-sample cycle with the
     /// sensor trigger though no fault.
@@ -861,6 +864,7 @@ pub fn score(rec: &Recording, cfg: &Config) -> WalkSummary {
     s.missed_samples = missed_samples(&rec.daemon_stderr).unwrap_or(0);
     s.waiting_for_driver_cycles =
         exit_line_count(&rec.daemon_stderr, "waiting for the driver ").unwrap_or(0);
+    s.busy_wait = busy_wait(&rec.daemon_stderr);
     if let Some(last) = truth.last()
         && let Some(i) = rec.status.iter().position(|st| st.sensor_seq == last.seq)
     {
@@ -957,6 +961,15 @@ pub fn plot_png(rec: &Recording, cfg: &Config) -> Vec<u8> {
 /// The daemon's missed-sample count from its exit line (`… missed samples N; …`).
 pub fn missed_samples(stderr: &str) -> Option<u64> {
     exit_line_count(stderr, "missed samples ")
+}
+
+/// The busy-wait figures of the daemon's exit line (`busy-wait caught N samples, spun X % of the
+/// time`).
+pub fn busy_wait(stderr: &str) -> Option<(u64, f64)> {
+    let n = exit_line_count(stderr, "busy-wait caught ")?;
+    let line = stderr.lines().rev().find(|l| l.contains("ankled: stopped after"))?;
+    let pct = line.split("spun ").nth(1)?.split(' ').next()?.parse().ok()?;
+    Some((n, pct))
 }
 
 /// The count after `label` in the daemon's exit line (`… <label>N …; …`).
@@ -1164,6 +1177,15 @@ impl fmt::Display for WalkSummary {
                 self.cycles_after_driver_exit.min(self.missed_samples),
                 self.waiting_for_driver_cycles
             )?;
+            if let Some((n, pct)) = self.busy_wait {
+                let fresh = samples.max(1);
+                writeln!(
+                    f,
+                    "busy-wait (loop.sample_spin_us): caught {n} of {samples} samples ({:.1} %), \
+                     spinning {pct:.2} % of the run's time",
+                    100.0 * n as f64 / fresh as f64
+                )?;
+            }
         } else {
             // The timer trigger: the driver applies each command at its next tick.
             writeln!(
