@@ -344,6 +344,8 @@ pub fn status_reply(s: &Snapshot) -> Reply {
             sample_to_applied_p999_us: s.driver.map(|d| d.sample_to_applied.p999_ns as f64 / 1e3),
             applied_in_period: s.driver.map(|d| d.applied_in_period),
             commands_late: s.driver.map(|d| d.commands_late),
+            samples_caught_spinning: s.samples_caught_spinning,
+            spin_ms: s.spin_ns as f64 / 1e6,
         },
     }
 }
@@ -370,6 +372,8 @@ mod tests {
             },
             missed_samples: 3,
             waiting_for_driver_cycles: 4,
+            samples_caught_spinning: 5,
+            spin_ns: 2_500_000,
             recorder_dropped: 0,
             recording: false,
             degraded_bits: 0,
@@ -403,6 +407,7 @@ mod tests {
             (41.0, 90.0)
         );
         assert_eq!(status.missed_samples, 3);
+        assert_eq!((status.samples_caught_spinning, status.spin_ms), (5, 2.5));
         assert_eq!(status.waiting_for_driver_cycles, 4);
         assert_eq!(status.sample_to_command_p999_us, 150.0);
         // No driver-side figures: null, not 0 (a 0 µs latency would be a claim).

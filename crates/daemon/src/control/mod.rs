@@ -62,7 +62,8 @@
 //!                                            "sample_to_command_p999_us":..,"sample_to_applied_p50_us":..|null,
 //!                                            "sample_to_applied_p99_us":..|null,"sample_to_applied_p999_us":..|null,
 //!                                            "applied_in_period":..|null,"commands_late":..|null,
-//!                                            "torque_ramp":..}  (the ramp-in factor, 0..1)
+//!                                            "torque_ramp":..,  (the ramp-in factor, 0..1)
+//!                                            "samples_caught_spinning":..,"spin_ms":..}  (the busy-wait)
 //! {"op":"record","action":"start"|"stop"} → {"ok":true,"recording":true,"changed":true}
 //! {"op":"tare","foot":"prosthesis"|"sound"}  (foot optional: prosthesis)
 //!                                         → {"ok":true,"foot":..,"offsets_n":[64 numbers, N],"unloaded_samples":N,"unloaded_before_n":..}

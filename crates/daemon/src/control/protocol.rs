@@ -235,6 +235,13 @@ pub struct StatusReply {
     /// The torque ramp-in factor in force, 0..1 (1 = full torque; absent from an older daemon).
     #[serde(default = "full")]
     pub torque_ramp: f64,
+    /// Fresh samples the sensor trigger's busy-wait caught (`loop.sample_spin_us`; absent from
+    /// an older daemon: 0).
+    #[serde(default)]
+    pub samples_caught_spinning: u64,
+    /// Time the loop has spent busy-waiting, ms, in all (absent from an older daemon: 0).
+    #[serde(default)]
+    pub spin_ms: f64,
 }
 
 fn full() -> f64 {
@@ -498,6 +505,8 @@ mod tests {
             sample_to_applied_p999_us: Some(400.0),
             applied_in_period: Some(990),
             commands_late: Some(10),
+            samples_caught_spinning: 980,
+            spin_ms: 61.5,
         };
         let all = [
             (
@@ -537,7 +546,8 @@ mod tests {
                     "waiting_for_driver_cycles": 7,
                     "sample_to_command_p999_us": 120.0, "sample_to_applied_p50_us": 60.0,
                     "sample_to_applied_p99_us": 130.0, "sample_to_applied_p999_us": 400.0,
-                    "applied_in_period": 990, "commands_late": 10, "torque_ramp": 0.5}),
+                    "applied_in_period": 990, "commands_late": 10, "torque_ramp": 0.5,
+                    "samples_caught_spinning": 980, "spin_ms": 61.5}),
             ),
             (
                 Reply::Record { ok: True, recording: false, changed: true },
