@@ -994,7 +994,12 @@ pub static RULES: &[Rule] = &[
     ),
     // Half a period at the slowest loop rate (10 Hz); the actual period is a cross rule.
     rule!("loop.sample_spin_us", Unit::Same("µs"), daemon(0.0, 5e4), loop_.sample_spin_us),
-    rule!("loop.sample_spin_lead_us", Unit::Same("µs"), daemon(0.0, 5e4), loop_.sample_spin_lead_us),
+    rule!(
+        "loop.sample_spin_lead_us",
+        Unit::Same("µs"),
+        daemon(0.0, 5e4),
+        loop_.sample_spin_lead_us
+    ),
     // The reference's per-kg torques are from adults (Winter); 250 kg is the heaviest user the
     // contact thresholds allow for (knee-core CONTACT_THRESHOLD_N).
     rule!("user.mass_kg", Unit::Same("kg"), daemon(20.0, 250.0), user.mass_kg),
@@ -1858,6 +1863,30 @@ mod tests {
         assert!(e.to_string().contains("must be below one loop period, µs = 1000"), "{e}");
     }
 
+    #[test]
+    fn the_busy_wait_is_at_most_half_a_period_and_its_lead_at_most_the_busy_wait() {
+        let e = Config::from_toml_str("[loop]\nsample_spin_us = 600.0\n").unwrap_err().to_string();
+        assert!(
+            e.contains("loop.sample_spin_us") && e.contains("600") && e.contains("= 500 µs"),
+            "{e}"
+        );
+        // At 500 Hz half a period is 1000 µs.
+        Config::from_toml_str("[loop]\nrate_hz = 500.0\nsample_spin_us = 600.0\n").unwrap();
+        let e =
+            Config::from_toml_str("[loop]\nsample_spin_us = 40.0\nsample_spin_lead_us = 50.0\n")
+                .unwrap_err()
+                .to_string();
+        assert!(
+            e.contains("loop.sample_spin_lead_us")
+                && e.contains("50")
+                && e.contains("loop.sample_spin_us = 40"),
+            "{e}"
+        );
+        let e = Config::from_toml_str("[loop]\nsample_spin_us = -1.0\n").unwrap_err().to_string();
+        assert!(e.contains("loop.sample_spin_us") && e.contains("must be in [0, 5e4] µs"), "{e}");
+        // Off: no busy-wait at all, with any lead of 0.
+        Config::from_toml_str("[loop]\nsample_spin_us = 0.0\nsample_spin_lead_us = 0.0\n").unwrap();
+    }
     #[test]
     fn out_of_range_names_key_value_and_limit() {
         let e = Config::from_toml_str("[user]\nmass_kg = 900.0\n").unwrap_err().to_string();

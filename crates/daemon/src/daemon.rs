@@ -33,6 +33,16 @@
 //! driver's CLOCK_MONOTONIC), or past the timeout on the missed-sample path. With `"timer"` the
 //! loop sleeps to absolute deadlines as below.
 //!
+//! **Busy-wait** (`loop.sample_spin_us`, `sample_spin_lead_us`; sensor trigger only): from
+//! `sample_spin_lead_us` before the sample is due ([`crate::sample_clock`], the lower envelope of
+//! the driver's stamps) the loop polls the subscriber's shared memory for at most
+//! `sample_spin_us` instead of sleeping until the signal, so a sample is taken as it lands, not
+//! a cross-CPU wake-up later (measured in [`crate::sample_clock`]'s docs). Up to the window it
+//! sleeps in the `ppoll` below, and a sample the window misses is caught by the signal as
+//! without it. The poll makes no system call; it costs CPU time, counted (`spin_ns`) and
+//! reported with the samples it caught in the exit line and `ankled ctl status`. A driver that
+//! publishes but does not signal is still served while its samples land in the window.
+//!
 //! The wait is [`transport::wait_event_until`] to the absolute timeout (a `ppoll` of the
 //! listener's socket; iceoryx2's own timed wait overshoots by scheduler ticks, see there), so
 //! the missed-sample path runs at its timeout to within the wake-up latency, as the timer
@@ -369,7 +379,9 @@ fn control_thread(
             let mut now = rt::now_ns();
             // The busy-wait window around the sample's due time (module docs), from the
             // estimate of the driver's phase; asleep in `ppoll` up to its start.
-            let window = (spin > 0).then(|| clock.due_after(last_sample.max(now.saturating_sub(period / 2)))).flatten();
+            let window = (spin > 0)
+                .then(|| clock.due_after(last_sample.max(now.saturating_sub(period / 2))))
+                .flatten();
             if let Some(due) = window {
                 let start = due.saturating_sub(lead);
                 let end = (start + spin).min(until);

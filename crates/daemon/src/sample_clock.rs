@@ -73,11 +73,8 @@ impl SampleClock {
             return;
         };
         let p = self.period_ns;
-        let e = if t_sample_ns >= a {
-            (t_sample_ns - a) % p
-        } else {
-            (p - (a - t_sample_ns) % p) % p
-        };
+        let e =
+            if t_sample_ns >= a { (t_sample_ns - a) % p } else { (p - (a - t_sample_ns) % p) % p };
         if e >= p.saturating_sub(EARLY_NS) && e != 0 {
             self.anchor_ns = Some(t_sample_ns);
             self.block_min_ns = u64::MAX;

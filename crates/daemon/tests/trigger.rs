@@ -81,9 +81,11 @@ fn a_driver_that_stops_signalling_runs_the_missed_sample_path_without_a_fault() 
     // From 2 s on the driver publishes its frames but signals nothing: the daemon steps at its
     // timeout (1.5 periods after the last cycle, then every period) on the newest frame, which is
     // fresh, so no stale fault; every such cycle is counted, and the driver gets no command
-    // within its apply offset (each sample counted late, applied at the next tick).
-    let (rec, cfg) =
-        walk("nosignal", "[loop]\ntrigger = \"sensor\"\n", 2, &["--inject", "no-signal@2"]);
+    // within its apply offset (each sample counted late, applied at the next tick). The
+    // busy-wait is off: it would see most of the frames in shared memory without the signal
+    // (`the_busy_wait_catches_the_samples_in_shared_memory_and_zero_turns_it_off`).
+    let toml = "[loop]\ntrigger = \"sensor\"\nsample_spin_us = 0.0\nsample_spin_lead_us = 0.0\n";
+    let (rec, cfg) = walk("nosignal", toml, 2, &["--inject", "no-signal@2"]);
     let s = score(&rec, &cfg);
     eprintln!("{s}\n{}", rec.daemon_stderr);
     assert_eq!(rec.daemon_exit, Some(0), "daemon stderr: {}", rec.daemon_stderr);
@@ -96,6 +98,32 @@ fn a_driver_that_stops_signalling_runs_the_missed_sample_path_without_a_fault() 
     assert!(s.overruns * 20 < s.missed_samples, "overruns {} of {s}", s.overruns);
     assert_eq!(s.safe_episodes, 0, "fresh frames keep the loop running: {s}");
     assert_eq!(s.final_mode, mode::STOPPED);
+}
+
+#[test]
+fn the_busy_wait_catches_the_samples_in_shared_memory_and_zero_turns_it_off() {
+    let _g = serial();
+    // The defaults (150 µs from 50 µs before the sample is due): most samples are seen in the
+    // subscriber's memory before the driver's signal could wake the loop, and the busy-wait
+    // costs at most its window per period.
+    let (rec, cfg) = walk("spin", "[loop]\ntrigger = \"sensor\"\n", 2, &[]);
+    assert_eq!((cfg.loop_.sample_spin_us, cfg.loop_.sample_spin_lead_us), (150.0, 50.0));
+    let s = score(&rec, &cfg);
+    eprintln!("{s}");
+    assert_eq!(rec.daemon_exit, Some(0), "daemon stderr: {}", rec.daemon_stderr);
+    let (caught, share_pct) = s.busy_wait.expect("the exit line reports the busy-wait");
+    let samples = s.applied_in_period + s.commands_late;
+    assert!(samples >= 3000, "{s}");
+    assert!(caught * 10 >= samples, "caught {caught} of {samples}: {s}");
+    assert!(share_pct > 0.0 && share_pct <= 16.0, "spun {share_pct} % of the time: {s}");
+    assert_eq!(s.safe_episodes, 0, "{s}");
+    // Off: every sample is woken by the signal, and not a nanosecond spun.
+    let off = "[loop]\ntrigger = \"sensor\"\nsample_spin_us = 0.0\nsample_spin_lead_us = 0.0\n";
+    let (rec, cfg) = walk("nospin", off, 1, &[]);
+    let s = score(&rec, &cfg);
+    assert_eq!(rec.daemon_exit, Some(0), "daemon stderr: {}", rec.daemon_stderr);
+    assert_eq!(s.busy_wait, Some((0, 0.0)), "{s}");
+    assert!(s.applied_in_period >= 1000, "{s}");
 }
 
 #[test]
