@@ -959,6 +959,37 @@ mod tests {
     }
 
     #[test]
+    fn the_walkers_half_run_ahead_is_the_same_step() {
+        // No randomness (the draws come in another order when the half runs ahead), a closed
+        // loop through the controller so the commands matter: bit-identical frames whether
+        // `prepare` runs ahead (twice: it is idempotent) or inside `step`, catch-up steps included.
+        let quiet = "[sim]\ninsole_noise_n = 0.0\nstride_jitter = 0.0\nangle_noise_deg = 0.0\n\
+                     load_cell_noise_n = 0.0\n";
+        let cfg = Config::from_toml_str(quiet).unwrap();
+        let (mut inline, mut ahead) =
+            (Simulator::new(&cfg).unwrap(), Simulator::new(&cfg).unwrap());
+        let mut ctl = crate::controller::Controller::new(&cfg).unwrap();
+        let mut cmd = CommandFrame::default();
+        for k in 1..=4000u64 {
+            let t = k * 1_000_000;
+            ahead.prepare();
+            ahead.prepare();
+            let (a, b) = if k % 997 == 0 {
+                (inline.catch_up_step(t), ahead.catch_up_step(t))
+            } else {
+                (inline.step(t), ahead.step(t))
+            };
+            assert_eq!(a.sensor, b.sensor, "sensor frame at step {k}");
+            assert_eq!(a.truth, b.truth, "truth frame at step {k}");
+            (cmd, _) = ctl.step(t, &a.sensor);
+            inline.command(&cmd);
+            ahead.command(&cmd);
+        }
+        assert!(inline.strides() >= 2, "walked: {} strides", inline.strides());
+        assert_eq!(cmd.mode, mode::RUNNING);
+    }
+
+    #[test]
     fn the_walkers_insoles_read_through_the_sensor_models_only_when_one_is_set() {
         // Defaults: no model on the walker (its insoles as before; the main job unchanged).
         assert!(!InsoleSensors::configured(&Config::default_config()));
