@@ -560,6 +560,27 @@ impl GaitCycle {
         }
     }
 
+    /// The ankle torque at stride phase `phase` (N·m, as [`Self::sample`]'s `ankle_torque_nm`,
+    /// bit for bit) and its rate per unit phase `dτ/dφ` (N·m per stride: the analytic slope of
+    /// the same periodic spline, × 100 % per stride). Per second at a phase rate `dφ/dt`
+    /// (`1/stride_s` on the reference's own clock): multiply by it, or use
+    /// [`Self::ankle_torque_with_rate`]. Allocation-free: usable in a 1 kHz loop.
+    #[inline]
+    pub fn ankle_torque_with_slope(&self, phase: f64) -> (f64, f64) {
+        let p = phase * 100.0;
+        let m = self.mass_kg.unwrap_or(1.0);
+        let (t, s) = self.src.ankle_torque.eval_with_slope(p);
+        (m * t, m * s * 100.0)
+    }
+
+    /// The ankle torque at `phase` (N·m) and its rate per second (N·m/s) for a stride of
+    /// `stride_s` seconds walked at a uniform phase rate `1/stride_s`.
+    #[inline]
+    pub fn ankle_torque_with_rate(&self, phase: f64, stride_s: f64) -> (f64, f64) {
+        let (t, s) = self.ankle_torque_with_slope(phase);
+        (t, s / stride_s)
+    }
+
     /// Name of the source data set (or the CSV path).
     pub fn name(&self) -> &str {
         &self.src.name
@@ -1073,6 +1094,28 @@ mod tests {
             loop_int += 0.5 * (t[i] + t[j]) * (th[j] - th[i]);
         }
         assert!((g.ankle_work_j().net - loop_int).abs() < 1e-3 * loop_int.abs(), "{loop_int}");
+    }
+
+    #[test]
+    fn the_ankle_torque_rate_is_a_central_difference_of_the_sampled_torque() {
+        let g = GaitCycle::winter2009().scaled_to(80.0, 1.1).unwrap();
+        let h = 1e-6;
+        let mut peak = 0.0f64;
+        for i in 0..400 {
+            let ph = (i as f64 + 0.37) / 400.0;
+            let (t, slope) = g.ankle_torque_with_slope(ph);
+            assert_eq!(t, g.sample(ph).ankle_torque_nm, "the same torque, bit for bit");
+            let fd =
+                (g.sample(ph + h).ankle_torque_nm - g.sample(ph - h).ankle_torque_nm) / (2.0 * h);
+            // N·m per stride; a cubic's central difference is exact to O(h²) within a piece.
+            assert!((slope - fd).abs() < 1e-4 * fd.abs().max(1.0), "{ph}: {slope} vs {fd}");
+            let (t2, rate) = g.ankle_torque_with_rate(ph, 1.1);
+            assert_eq!(t2, t);
+            assert!((rate - slope / 1.1).abs() <= 1e-12 * slope.abs().max(1.0));
+            peak = peak.max(slope.abs());
+        }
+        // Thousands of N·m per stride at push-off (80 kg): the slope is not trivially small.
+        assert!(peak > 1000.0, "{peak}");
     }
 
     #[test]

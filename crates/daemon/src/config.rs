@@ -453,6 +453,9 @@ pub struct GaitDetection {
     pub stuck_s: f64,
 }
 
+/// The words `pid.feedforward_model` accepts (the controller's `FeedforwardModel::NAMES`).
+pub const PID_FEEDFORWARD_MODELS: [&str; 2] = ["analytic", "difference"];
+
 /// `[pid]`: moment-arm position loop to the motor velocity set-point (Flynn et al. Fig. 5).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -467,6 +470,10 @@ pub struct Pid {
     pub derivative_cutoff_hz: f64,
     /// Feed the set-point's own velocity forward.
     pub feedforward: bool,
+    /// How the feed-forward velocity is formed: `"analytic"` (from the set-point's terms, the
+    /// reference's rate analytic) or `"difference"` (a 10-sample difference of the set-point);
+    /// [`PID_FEEDFORWARD_MODELS`], controller module docs stage 7.
+    pub feedforward_model: String,
     /// Anti-windup clamp of the integral term's contribution, deg/s of moment-arm velocity.
     pub integral_limit_deg_s: f64,
 }
@@ -675,6 +682,13 @@ impl Config {
                 key: "loop.trigger",
                 value: format!("{:?}", self.loop_.trigger),
                 limit: "must be \"sensor\" or \"timer\"",
+            });
+        }
+        if !PID_FEEDFORWARD_MODELS.contains(&self.pid.feedforward_model.as_str()) {
+            return Err(ConfigError::Range {
+                key: "pid.feedforward_model",
+                value: format!("{:?}", self.pid.feedforward_model),
+                limit: "must be \"analytic\" or \"difference\"",
             });
         }
         let r = &self.recorder;
@@ -1786,6 +1800,26 @@ mod tests {
         assert!(e.contains("unknown key"), "{e}");
         let e = Config::from_toml_str("[nonsense]\n").unwrap_err().to_string();
         assert!(e.contains("`nonsense`"), "{e}");
+    }
+
+    #[test]
+    fn the_feedforward_model_is_one_of_two_words_named_with_field_value_and_words() {
+        assert_eq!(Config::default_config().pid.feedforward_model, "analytic", "the default");
+        for w in PID_FEEDFORWARD_MODELS {
+            let c = Config::from_toml_str(&format!("[pid]\nfeedforward_model = \"{w}\"\n"));
+            assert_eq!(c.unwrap().pid.feedforward_model, w);
+        }
+        let e = Config::from_toml_str("[pid]\nfeedforward_model = \"Analytic\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("pid.feedforward_model")
+                && e.contains("\"Analytic\"")
+                && e.contains("\"analytic\" or \"difference\""),
+            "{e}"
+        );
+        let e = Config::from_toml_str("[pid]\nfeedforward_model = true\n").unwrap_err().to_string();
+        assert!(e.contains("pid.feedforward_model"), "{e}");
     }
 
     #[test]

@@ -105,7 +105,7 @@ pub use crate::si::{
 };
 use crate::si::{deg_to_rad, mm_to_m, ms_to_s};
 use ankle_core::GaitCycle;
-use ankle_core::command::{LeverLimits, SetpointLimiter};
+use ankle_core::command::{LeverLimits, LeverSetpoint, SetpointLimiter};
 use ankle_core::maccepa::MaccepaAt;
 use ankle_core::spring::ParallelSpring;
 use ankle_msgs::{CommandFrame, SensorFrame, StatusFrame, fault, gait_state, lock, mode};
@@ -240,24 +240,33 @@ impl PhaseEstimator {
     /// controller calls [`Self::sound_heel_strike`] at the stride's anchor event, the CoP
     /// threshold.
     pub fn phase(&self, t_s: f64) -> Option<f64> {
+        self.phase_with_rate(t_s).map(|(ph, _)| ph)
+    }
+    /// [`Self::phase`] and its rate `dφ/dt`, 1/s, derived from the same expression (not a
+    /// difference): `1/T̂` before the stride's anchor; after it `1/T_c − (Δ/τ_b) e^{−(t − t_s')/τ_b}`
+    /// (this stride's own rate and the re-anchoring blend's); 0 where the phase is held at 0 or
+    /// at [`LATE_STRIDE_PHASE`]. The phase is the one [`Self::phase`] returns, bit for bit.
+    pub fn phase_with_rate(&self, t_s: f64) -> Option<(f64, f64)> {
         let hs = self.last_hs_s?;
         let dt = t_s - hs;
         if !(dt >= 0.0) || dt > self.max_s {
             return None;
         }
-        let ph = match (self.sound_hs_s, self.sound_phase) {
+        let (ph, rate) = match (self.sound_hs_s, self.sound_phase) {
             (Some(ts), Some(ps)) if t_s >= ts => {
                 let tc = ((ts - hs) / ps).clamp(self.min_s, self.max_s);
-                let blend = if self.blend_s > 0.0 {
-                    self.sound_offset * (-(t_s - ts) / self.blend_s).exp()
+                let (blend, blend_rate) = if self.blend_s > 0.0 {
+                    let b = self.sound_offset * (-(t_s - ts) / self.blend_s).exp();
+                    (b, -b / self.blend_s)
                 } else {
-                    0.0
+                    (0.0, 0.0)
                 };
-                ps + (t_s - ts) / tc + blend
+                (ps + (t_s - ts) / tc + blend, 1.0 / tc + blend_rate)
             }
-            _ => dt / self.stride_s,
+            _ => (dt / self.stride_s, 1.0 / self.stride_s),
         };
-        Some(ph.clamp(0.0, LATE_STRIDE_PHASE))
+        let held = !(ph > 0.0 && ph < LATE_STRIDE_PHASE);
+        Some((ph.clamp(0.0, LATE_STRIDE_PHASE), if held { 0.0 } else { rate }))
     }
     /// Current stride estimate, s.
     pub fn stride_s(&self) -> f64 {
@@ -273,6 +282,87 @@ impl PhaseEstimator {
     }
 }
 
+/// Which feed-forward velocity `φ̇*_ff` the position loop adds (`[pid] feedforward_model`;
+/// module docs, stage 7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FeedforwardModel {
+    /// From the set-point's own terms: `θ̇ + τ̇_a / k_α`, the reference's part analytic.
+    Analytic,
+    /// A [`FF_WINDOW`]-sample difference of `φ*`, then the derivative filter (the model before
+    /// the analytic one; recorded configurations without the key replay with it).
+    Difference,
+}
+
+impl FeedforwardModel {
+    /// The configuration's words, in the order of the variants.
+    pub const NAMES: [&'static str; 2] = ["analytic", "difference"];
+    /// The model of a configuration word.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "analytic" => Some(Self::Analytic),
+            "difference" => Some(Self::Difference),
+            _ => None,
+        }
+    }
+    /// The configuration word.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Analytic => "analytic",
+            Self::Difference => "difference",
+        }
+    }
+}
+
+/// The filtered rate of a sampled signal: `(x_k − x_{k−W}) / (W dt)` with `W` = [`FF_WINDOW`]
+/// (0 until `W` samples are in), through the first-order filter `r ← r + a (v − r)`. Its lag is
+/// `W/2` samples (the difference's centre) plus the filter's `(1 − a)/a ≈ τ_f/dt` samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DifferenceRate {
+    /// The last `W` samples (a ring; `history[head]` is the oldest once full).
+    history: [f64; FF_WINDOW],
+    filled: usize,
+    head: usize,
+    rate: f64,
+}
+
+impl Default for DifferenceRate {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl DifferenceRate {
+    /// Empty: the rate is 0 until the window is full.
+    pub const fn new() -> Self {
+        Self { history: [0.0; FF_WINDOW], filled: 0, head: 0, rate: 0.0 }
+    }
+    /// Empties the window and zeroes the filter.
+    pub fn reset(&mut self) {
+        self.filled = 0;
+        self.head = 0;
+        self.rate = 0.0;
+    }
+    /// Takes sample `x` (period `dt`, s) and returns the filtered rate, units of `x` per s;
+    /// `a` is the filter coefficient `dt / (dt + τ_f)`.
+    #[inline]
+    pub fn update(&mut self, x: f64, dt: f64, a: f64) -> f64 {
+        let v = if self.filled == FF_WINDOW {
+            (x - self.history[self.head]) / (FF_WINDOW as f64 * dt)
+        } else {
+            0.0
+        };
+        self.rate += a * (v - self.rate);
+        self.history[self.head] = x;
+        self.head = (self.head + 1) % FF_WINDOW;
+        self.filled = (self.filled + 1).min(FF_WINDOW);
+        self.rate
+    }
+    /// The last rate returned.
+    pub fn rate(&self) -> f64 {
+        self.rate
+    }
+}
+
 /// The moment-arm position loop (module docs, stage 7). Works in joint-side rad and rad/s.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PositionPid {
@@ -280,23 +370,29 @@ pub struct PositionPid {
     ki: f64,
     kd: f64,
     feedforward: bool,
+    model: FeedforwardModel,
     integral_limit: f64,
     /// Derivative filter coefficient a = dt / (dt + 1/(2π f_c)).
     deriv_a: f64,
     integral: f64,
     prev_error: Option<f64>,
     deriv: f64,
-    /// The last `FF_WINDOW` set-points (a ring), for the feed-forward velocity.
-    history: [f64; FF_WINDOW],
-    filled: usize,
-    head: usize,
+    /// The difference model's set-point rate.
+    sp_rate: DifferenceRate,
     ff: f64,
 }
 
 /// Samples spanned by the feed-forward velocity estimate `(φ*_k − φ*_{k−W}) / (W dt)`: a 10 ms
 /// baseline at 1 kHz divides the set-point's encoder noise by W (a one-sample difference would
 /// amplify the quantum into hundreds of rad/s at the motor shaft) at a cost of W/2 samples of lag.
+/// The analytic model differences the measured terms (`θ`, `τ_ET + τ_p`) over the same window.
 pub const FF_WINDOW: usize = 10;
+
+/// Below this MACCEPA stiffness `k_α = ∂T/∂α` at `α*`, N·m/rad, the analytic feed-forward's
+/// `τ̇_a / k_α` term is 0: near the torque peak (where `k_α` → 0) and around the neutral without
+/// pretension the division would blow up. ≈ 10 % of `k_α(0)` at the default 7 mm pretension
+/// (108 N·m/rad); the rising branch's stiffness in the stride is 100–900 N·m/rad.
+pub const FF_MIN_STIFFNESS_NM_PER_RAD: f64 = 10.0;
 
 impl PositionPid {
     /// From `[pid]` at control period `dt`.
@@ -309,29 +405,57 @@ impl PositionPid {
             ki: p.ki_per_s2,
             kd: p.kd,
             feedforward: p.feedforward,
+            model: FeedforwardModel::from_name(&p.feedforward_model)
+                .unwrap_or(FeedforwardModel::Analytic),
             integral_limit: deg_to_rad(p.integral_limit_deg_s),
             deriv_a: dt / (dt + tau),
             integral: 0.0,
             prev_error: None,
             deriv: 0.0,
-            history: [0.0; FF_WINDOW],
-            filled: 0,
-            head: 0,
+            sp_rate: DifferenceRate::new(),
             ff: 0.0,
         }
+    }
+    /// Whether the feed-forward is on (`pid.feedforward`).
+    pub fn feedforward(&self) -> bool {
+        self.feedforward
+    }
+    /// The feed-forward model (`pid.feedforward_model`).
+    pub fn feedforward_model(&self) -> FeedforwardModel {
+        self.model
+    }
+    /// The derivative filter's coefficient `a = dt / (dt + 1/(2π f_c))`.
+    pub fn filter_coefficient(&self) -> f64 {
+        self.deriv_a
+    }
+    /// The last feed-forward velocity, rad/s (0 with the feed-forward off).
+    pub fn last_feedforward(&self) -> f64 {
+        self.ff
     }
     /// Clears the integral and the derivative history (after a safe state).
     pub fn reset(&mut self) {
         self.integral = 0.0;
         self.prev_error = None;
         self.deriv = 0.0;
-        self.filled = 0;
-        self.head = 0;
+        self.sp_rate.reset();
         self.ff = 0.0;
     }
     /// Joint-side velocity command, rad/s, for set-point `sp` and measurement `pv` (rad), period
-    /// `dt`; `saturated` freezes the integral (anti-windup).
+    /// `dt`; `saturated` freezes the integral (anti-windup). The feed-forward is the difference
+    /// model's, whatever the configured model ([`Self::update_with`] takes the analytic one).
     pub fn update(&mut self, sp: f64, pv: f64, dt: f64, saturated: bool) -> f64 {
+        self.update_with(sp, None, pv, dt, saturated)
+    }
+    /// [`Self::update`] with the feed-forward velocity `sp_rate` (rad/s) given: `Some` is used
+    /// as it is (the analytic model, [`Controller`]), `None` is the difference model's.
+    pub fn update_with(
+        &mut self,
+        sp: f64,
+        sp_rate: Option<f64>,
+        pv: f64,
+        dt: f64,
+        saturated: bool,
+    ) -> f64 {
         let e = sp - pv;
         if !saturated {
             self.integral =
@@ -341,19 +465,29 @@ impl PositionPid {
         self.prev_error = Some(e);
         self.deriv += self.deriv_a * (de - self.deriv);
         if self.feedforward {
-            // history[head] is the oldest stored set-point once the ring is full.
-            let v = if self.filled == FF_WINDOW {
-                (sp - self.history[self.head]) / (FF_WINDOW as f64 * dt)
-            } else {
-                0.0
+            self.ff = match sp_rate {
+                Some(v) => v,
+                None => self.sp_rate.update(sp, dt, self.deriv_a),
             };
-            self.ff += self.deriv_a * (v - self.ff);
         }
-        self.history[self.head] = sp;
-        self.head = (self.head + 1) % FF_WINDOW;
-        self.filled = (self.filled + 1).min(FF_WINDOW);
         self.ff + self.kp * e + self.integral + self.kd * self.deriv
     }
+}
+
+/// The analytic model's `α̇* = τ̇_a / k_α(α*)`, rad/s, for the shaped set-point `lever` on `at`
+/// and the actuator torque's rate `torque_rate_nm_s`: 0 where a limit shaped the set-point (the
+/// torque clip, the reach, the deflection clamp: there `α*` does not follow `τ_a`), where
+/// `k_α` < [`FF_MIN_STIFFNESS_NM_PER_RAD`], and for anything not finite.
+pub fn alpha_setpoint_rate(at: &MaccepaAt, lever: &LeverSetpoint, torque_rate_nm_s: f64) -> f64 {
+    if lever.limited {
+        return 0.0;
+    }
+    let k = at.stiffness(lever.alpha_rad);
+    if !(k >= FF_MIN_STIFFNESS_NM_PER_RAD) {
+        return 0.0;
+    }
+    let v = torque_rate_nm_s / k;
+    if v.is_finite() { v } else { 0.0 }
 }
 
 /// The hand-over of the ET cable's ankle torque to the actuator across a release the
@@ -524,6 +658,10 @@ pub struct Controller {
     gait: GaitStateMachine,
     phase: PhaseEstimator,
     pid: PositionPid,
+    /// The analytic feed-forward's estimates of the measured terms' rates: `θ̇` and
+    /// `τ̇_ET + τ̇_p` (module docs, stage 7).
+    theta_rate: DifferenceRate,
+    shares_rate: DifferenceRate,
     safety: Supervisor,
     seq: u64,
     /// The motor command's velocity and rate limits, holding the previous command.
@@ -547,6 +685,20 @@ pub struct Controller {
     /// The id of the newest tare request taken, and a finished tare's outcome to publish.
     tare_seen: u64,
     tare_done: Option<(u64, crate::fitting::TareOutcome)>,
+}
+
+/// Stages 4–6 of one step ([`Controller::demand`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Demand {
+    /// The torque scale `s = s_fade · r`.
+    scale: f64,
+    /// `τ_d`, N·m, and its analytic rate `τ̇_d`, N·m/s.
+    tau_d: f64,
+    tau_d_rate: f64,
+    /// The shaped lever set-point (`τ_a`, `α*`, reachable, limited).
+    lever: LeverSetpoint,
+    /// `φ* = θ + α*`, rad.
+    phi_sp: f64,
 }
 
 /// Why the controller refused a tunable (all `Copy`: built on the control thread).
@@ -614,6 +766,8 @@ impl Controller {
             )
             .with_blend_s(1.0 / cfg.pid.kp_per_s),
             pid: PositionPid::new(cfg),
+            theta_rate: DifferenceRate::new(),
+            shares_rate: DifferenceRate::new(),
             safety: Supervisor::new(cfg),
             seq: 0,
             limiter: SetpointLimiter::new(command_limits_from(cfg)),
@@ -723,6 +877,80 @@ impl Controller {
         }
     }
 
+    /// The rate of [`Self::torque_scale`] at `t_ns`, 1/s: `−1/fade` while the fade runs, else 0.
+    fn torque_scale_rate(&self, t_ns: u64) -> f64 {
+        match self.fade_start_ns {
+            Some(t0) if !self.forced_stop && self.p.fade_ns > 0 => {
+                let x = 1.0 - t_ns.saturating_sub(t0) as f64 / self.p.fade_ns as f64;
+                if x > 0.0 && x <= 1.0 { -1e9 / self.p.fade_ns as f64 } else { 0.0 }
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Stages 4–6 at `t_ns` for the phase and its rate `phase` (stage 3), the ET cable's and
+    /// the parallel spring's shares (N·m) and the ankle angle `theta` (rad): the desired
+    /// torque, its analytic rate, the shaped lever set-point and `φ*` (module docs). Updates
+    /// the ramp-in factor (it never falls within a ramp).
+    fn demand(
+        &mut self,
+        t_ns: u64,
+        phase: Option<(f64, f64)>,
+        tau_et: f64,
+        tau_p: f64,
+        theta: f64,
+    ) -> Demand {
+        // 4. desired torque and the actuator's share (the fade and the ramp-in)
+        // Within one ramp the factor never falls: the phase estimate steps back a little when it
+        // re-anchors at the sound heel strike, and the torque must not dip with it. Without a
+        // phase (fallback) the factor holds; the torque is zero there anyway.
+        let r = ramp_factor(
+            self.p.ramp_strides,
+            self.phase.strikes().saturating_sub(self.ramp_origin),
+            phase.map(|(ph, _)| ph),
+        );
+        // ṙ = φ̇_g / N while r rises through the stride (below 1, not held by the max).
+        let ramp_rate = match phase {
+            Some((_, w)) if r > 0.0 && r < 1.0 && r >= self.ramp => w / self.p.ramp_strides,
+            _ => 0.0,
+        };
+        if phase.is_some() {
+            self.ramp = self.ramp.max(r);
+        }
+        let fade = self.torque_scale(t_ns);
+        let scale = fade * self.ramp;
+        let scale_rate = self.torque_scale_rate(t_ns) * self.ramp + fade * ramp_rate;
+        let (tau_d, tau_d_rate) = match phase {
+            Some((ph, w)) => {
+                let (tau_ref, slope) = self.reference.ankle_torque_with_slope(ph);
+                let gain = self.p.torque_fraction * self.p.mass_ratio;
+                (
+                    scale * self.p.torque_fraction * self.p.mass_ratio * tau_ref,
+                    gain * (scale_rate * tau_ref + scale * slope * w),
+                )
+            }
+            None => (0.0, 0.0),
+        };
+        // 4–5. the torque clip, the MACCEPA inverse (rising branch) clipped at the reach, the
+        // deflection clamp: ankle-core's set-point shaping, shared with the motor sizing.
+        let lever = self.p.lever.shape(&self.actuator, tau_d - tau_et - tau_p);
+        // 6. moment-arm set-point relative to the shank
+        let phi_sp = theta + lever.alpha_rad;
+        Demand { scale, tau_d, tau_d_rate, lever, phi_sp }
+    }
+
+    /// The analytic feed-forward `φ̇*_ff = θ̇ + τ̇_a / k_α(α*)`, rad/s (module docs, stage 7):
+    /// `τ̇_a = τ̇_d − (τ̇_ET + τ̇_p)` with `τ̇_d` of [`Self::demand`] and the measured terms'
+    /// rates estimated by [`DifferenceRate`] from `theta` and `shares_nm = τ_ET + τ_p`, period
+    /// `dt`. Finite always (0 in place of anything that is not).
+    fn analytic_feedforward(&mut self, theta: f64, shares_nm: f64, d: &Demand, dt: f64) -> f64 {
+        let a = self.pid.filter_coefficient();
+        let theta_rate = finite_or_zero(self.theta_rate.update(theta, dt, a));
+        let shares_rate = finite_or_zero(self.shares_rate.update(shares_nm, dt, a));
+        let alpha_rate = alpha_setpoint_rate(&self.actuator, &d.lever, d.tau_d_rate - shares_rate);
+        finite_or_zero(theta_rate + alpha_rate)
+    }
+
     /// One control cycle at controller time `t_ns` with the newest sensor frame `s` (module docs).
     pub fn step(&mut self, t_ns: u64, s: &SensorFrame) -> (CommandFrame, StatusFrame) {
         self.seq += 1;
@@ -775,41 +1003,22 @@ impl Controller {
         if sound_heel_strike {
             self.phase.sound_heel_strike(t_s);
         }
-        let phase = if state == GaitState::Fallback { None } else { self.phase.phase(t_s) };
+        let phase_w =
+            if state == GaitState::Fallback { None } else { self.phase.phase_with_rate(t_s) };
+        let phase = phase_w.map(|(ph, _)| ph);
 
-        // 4. desired torque and the actuator's share (the fade and the ramp-in)
-        // Within one ramp the factor never falls: the phase estimate steps back a little when it
-        // re-anchors at the sound heel strike, and the torque must not dip with it. Without a
-        // phase (fallback) the factor holds; the torque is zero there anyway.
-        let r = ramp_factor(
-            self.p.ramp_strides,
-            self.phase.strikes().saturating_sub(self.ramp_origin),
-            phase,
-        );
-        if phase.is_some() {
-            self.ramp = self.ramp.max(r);
-        }
-        let scale = self.torque_scale(t_ns) * self.ramp;
-        let tau_d = match phase {
-            Some(ph) => {
-                scale
-                    * self.p.torque_fraction
-                    * self.p.mass_ratio
-                    * self.reference.sample(ph).ankle_torque_nm
-            }
-            None => 0.0,
-        };
         // A frame that failed its checks contributes nothing (its values may be NaN).
         let (tau_et, tau_p) = if usable {
             (self.et_share(s, locks.et_lock, t_s), self.parallel_torque(s.ankle_angle_rad))
         } else {
             (0.0, 0.0)
         };
-        // 4–5. the torque clip, the MACCEPA inverse (rising branch) clipped at the reach, the
-        // deflection clamp: ankle-core's set-point shaping, shared with the motor sizing.
-        let lever = self.p.lever.shape(&self.actuator, tau_d - tau_et - tau_p);
-        let (tau_a, alpha, reachable) = (lever.torque_nm, lever.alpha_rad, lever.reachable);
-        if lever.limited {
+        let theta = if usable { s.ankle_angle_rad } else { finite_or_zero(s.ankle_angle_rad) };
+        // 4–6. desired torque, the lever set-point, φ* = θ + α*
+        let d = self.demand(t_ns, phase_w, tau_et, tau_p, theta);
+        let (scale, tau_d, phi_sp) = (d.scale, d.tau_d, d.phi_sp);
+        let (tau_a, alpha, reachable) = (d.lever.torque_nm, d.lever.alpha_rad, d.lever.reachable);
+        if d.lever.limited {
             bits |= fault::LIMITED;
         }
         if reachable {
@@ -820,10 +1029,6 @@ impl Controller {
                 bits |= fault::UNREACHABLE_TORQUE;
             }
         }
-
-        // 6. moment-arm set-point relative to the shank
-        let theta = if usable { s.ankle_angle_rad } else { finite_or_zero(s.ankle_angle_rad) };
-        let phi_sp = theta + alpha;
 
         // 8 (latch first, so the PID is not run into a safe state)
         let latched = self.safety.latch(t_ns, bits);
@@ -845,7 +1050,10 @@ impl Controller {
         // 7. PID → motor velocity, with range and rate limits
         let (motor_cmd, wa, et) = if m == mode::RUNNING || m == mode::FADE_OUT {
             let sat_prev = self.limiter.saturated();
-            let joint = self.pid.update(phi_sp, s.moment_arm_angle_rad, dt, sat_prev);
+            let ff = (self.pid.feedforward()
+                && self.pid.feedforward_model() == FeedforwardModel::Analytic)
+                .then(|| self.analytic_feedforward(theta, tau_et + tau_p, &d, dt));
+            let joint = self.pid.update_with(phi_sp, ff, s.moment_arm_angle_rad, dt, sat_prev);
             // Velocity and rate limits: ankle-core's limiter, shared with the motor sizing.
             let shaped = self.limiter.limit(joint * self.p.gear_ratio, dt);
             if shaped.limited {
@@ -855,6 +1063,8 @@ impl Controller {
             (shaped.velocity_rad_s, lk(locks.wa_lock), lk(locks.et_lock))
         } else {
             self.pid.reset();
+            self.theta_rate.reset();
+            self.shares_rate.reset();
             self.limiter.hold(0.0);
             (0.0, self.p.safe_wa, self.p.safe_et)
         };

@@ -122,6 +122,22 @@ impl ReplayReport {
     }
 }
 
+/// A value [`RECORDED_ABSENT_KEYS`] fills in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RecordedValue {
+    Float(f64),
+    Str(&'static str),
+}
+
+impl RecordedValue {
+    fn toml(self) -> toml::Value {
+        match self {
+            RecordedValue::Float(v) => toml::Value::Float(v),
+            RecordedValue::Str(v) => toml::Value::String(v.to_string()),
+        }
+    }
+}
+
 /// Keys whose embedded default changed after logs were first recorded with the key absent:
 /// `(section, key, value)`, the value a recorded configuration *without* the key means, i.e. the
 /// behaviour of the daemon that recorded it. Every recorded configuration is complete (the
@@ -130,7 +146,12 @@ impl ReplayReport {
 /// without the key still gets today's default.
 /// * `reference.ramp_in_strides`: the torque ramp-in came with the key, off; its default is now
 ///   3 strides, and a log from before the key must replay with no ramp to stay bit for bit.
-pub const RECORDED_ABSENT_KEYS: [(&str, &str, f64); 1] = [("reference", "ramp_in_strides", 0.0)];
+/// * `pid.feedforward_model`: before the key the feed-forward was the set-point's difference;
+///   the default is now `"analytic"`, and a log from before the key replays with `"difference"`.
+pub const RECORDED_ABSENT_KEYS: [(&str, &str, RecordedValue); 2] = [
+    ("reference", "ramp_in_strides", RecordedValue::Float(0.0)),
+    ("pid", "feedforward_model", RecordedValue::Str("difference")),
+];
 
 /// The recorded configuration's text `text` with every [`RECORDED_ABSENT_KEYS`] entry it lacks
 /// filled in with the value of the daemon that recorded it, parsed and validated.
@@ -141,7 +162,7 @@ pub fn config_from_recorded_toml(text: &str) -> Result<Config, ConfigError> {
         if let toml::Value::Table(t) = entry
             && !t.contains_key(key)
         {
-            t.insert(key.to_string(), toml::Value::Float(value));
+            t.insert(key.to_string(), value.toml());
         }
     }
     Config::from_table(table)
@@ -352,6 +373,27 @@ mod tests {
         assert_eq!(cfg.gait, want.gait);
         // The same text read as a configuration file keeps today's default (3 strides).
         assert_eq!(Config::from_toml_str(&text).unwrap().reference.ramp_in_strides, 3.0);
+    }
+
+    #[test]
+    fn a_recorded_config_without_the_feedforward_model_replays_with_the_difference() {
+        let mut t = crate::config::parse_table(Config::default_config().source_toml()).unwrap();
+        let removed = t["pid"].as_table_mut().unwrap().remove("feedforward_model");
+        assert_eq!(removed, Some(toml::Value::String("analytic".into())), "today's default");
+        let text = toml::to_string(&t).unwrap();
+        let cfg = config_from_recorded_toml(&text).unwrap();
+        assert_eq!(cfg.pid.feedforward_model, "difference");
+        let mut want = Config::default_config().pid;
+        want.feedforward_model = "difference".into();
+        assert_eq!(cfg.pid, want, "only the absent key differs");
+        // Read as a configuration file, today's default.
+        assert_eq!(Config::from_toml_str(&text).unwrap().pid.feedforward_model, "analytic");
+        // A recorded key is kept, whatever its word.
+        for w in ["analytic", "difference"] {
+            let text = text.replace("[pid]\n", &format!("[pid]\nfeedforward_model = \"{w}\"\n"));
+            assert_eq!(config_from_recorded_toml(&text).unwrap().pid.feedforward_model, w);
+        }
+        assert_eq!(config_from_recorded_toml("").unwrap().pid.feedforward_model, "difference");
     }
 
     #[test]
