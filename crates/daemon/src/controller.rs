@@ -1379,6 +1379,215 @@ mod tests {
         assert_eq!(c.phase.blend_s(), 0.05);
     }
 
+    #[test]
+    fn the_phase_rate_is_the_derivative_of_the_phase_through_the_re_anchoring_blend() {
+        // As the blend test: φ̂_s = 0.5, then an anchor at 1.55 s with Δ = 0.05, τ_b = 25 ms.
+        let mut p = PhaseEstimator::new(1.0, 0.6, 2.5, 0.5).with_blend_s(0.025);
+        p.heel_strike(0.0);
+        p.sound_heel_strike(0.5);
+        p.heel_strike(1.0);
+        p.sound_heel_strike(1.55);
+        let h = 1e-7;
+        for i in 1..1000 {
+            let t = 1.0 + i as f64 * 1e-3 + 3e-4;
+            let (ph, w) = p.phase_with_rate(t).unwrap();
+            assert_eq!(Some(ph), p.phase(t), "the same phase, bit for bit");
+            let fd = (p.phase(t + h).unwrap() - p.phase(t - h).unwrap()) / (2.0 * h);
+            assert!((w - fd).abs() < 1e-6, "t {t}: {w} vs {fd}");
+        }
+        // Before the anchor 1/T̂; just after it 1/T_c − Δ/τ_b (1/1.1 − 2, running backwards).
+        assert_eq!(p.phase_with_rate(1.3).unwrap().1, 1.0);
+        assert!((p.phase_with_rate(1.55).unwrap().1 - (1.0 / 1.1 - 2.0)).abs() < 1e-12);
+        // Held at the stride's end: no rate.
+        assert_eq!(p.phase_with_rate(2.2), Some((LATE_STRIDE_PHASE, 0.0)));
+    }
+
+    /// A controller with the reference only: no ramp-in, T̂ learned as 1.05 s, the stride's
+    /// anchor learned at 0.37 and met at 0.36 of this stride (Δ ≈ −0.01 blended in), so that
+    /// the phase rate has both of its terms. The stride in progress starts at 2.1 s.
+    fn reference_only(extra: &str) -> (Controller, Config) {
+        let cfg =
+            Config::from_toml_str(&format!("[reference]\nramp_in_strides = 0.0\n{extra}")).unwrap();
+        let mut c = Controller::new(&cfg).unwrap();
+        c.phase.heel_strike(0.0);
+        c.phase.sound_heel_strike(0.37);
+        c.phase.heel_strike(1.0);
+        c.phase.sound_heel_strike(1.37);
+        c.phase.heel_strike(2.1);
+        c.phase.sound_heel_strike(2.1 + 0.36 * 1.05);
+        (c, cfg)
+    }
+
+    /// `(φ*, φ̇*_ff)` of the analytic model over the stride in progress at 1 kHz, `θ` fixed.
+    fn analytic_stride(c: &mut Controller, theta: f64) -> Vec<(f64, f64, f64, Demand)> {
+        let dt = 1e-3;
+        (0..1040)
+            .map(|k| {
+                let t = 2.1 + k as f64 * dt;
+                let w = c.phase.phase_with_rate(t);
+                let d = c.demand((t * 1e9) as u64, w, 0.0, 0.0, theta);
+                let ff = c.analytic_feedforward(theta, 0.0, &d, dt);
+                (t, d.phi_sp, ff, d)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_analytic_feedforward_is_the_set_points_derivative() {
+        let (mut c, _) = reference_only("");
+        let theta = 0.05;
+        let run = analytic_stride(&mut c, theta);
+        let phi_at = |c: &mut Controller, t: f64| {
+            let w = c.phase.phase_with_rate(t);
+            c.demand((t * 1e9) as u64, w, 0.0, 0.0, theta).phi_sp
+        };
+        let anchor = 2.1 + 0.36 * 1.05;
+        let h = 1e-5;
+        let peak = run.iter().map(|r| r.2.abs()).fold(0.0, f64::max);
+        assert!(peak > 1.0, "a demand that moves the lever: {peak} rad/s");
+        let mut compared = 0;
+        for (t, _, ff, d) in &run {
+            assert!(!d.lever.limited, "the reference is within every limit at {t}");
+            if *t - h < 2.1 || (t - anchor).abs() < 2.0 * h || *t + h >= 2.1 + 1.05 {
+                continue; // the heel strike; the phase rate's kink at the anchor; the held end
+            }
+            let fd = (phi_at(&mut c, t + h) - phi_at(&mut c, t - h)) / (2.0 * h);
+            assert!((ff - fd).abs() < 1e-5 * peak, "t {t}: analytic {ff} vs difference {fd}");
+            compared += 1;
+        }
+        assert!(compared > 1000, "{compared}");
+    }
+
+    /// The lag of `b` behind `a`, samples: the shift in `0..=max` maximising their
+    /// cross-correlation `Σ a[k] b[k + L]` (normalised by the overlap).
+    fn lag_by_cross_correlation(a: &[f64], b: &[f64], max: usize) -> usize {
+        let corr = |l: usize| {
+            let n = a.len().min(b.len() - l);
+            (0..n).map(|k| a[k] * b[k + l]).sum::<f64>() / n as f64
+        };
+        (0..=max).max_by(|&x, &y| corr(x).total_cmp(&corr(y))).unwrap()
+    }
+
+    #[test]
+    fn the_analytic_feedforward_leads_the_difference_by_half_the_window_and_the_filter() {
+        let (mut c, cfg) = reference_only("");
+        let run = analytic_stride(&mut c, 0.05);
+        let dt = 1e-3;
+        let phi: Vec<f64> = run.iter().map(|r| r.1).collect();
+        let analytic: Vec<f64> = run.iter().map(|r| r.2).collect();
+        // The difference model on the same set-points, the measurement on them (no error: the
+        // command is the feed-forward alone).
+        let mut pid = PositionPid::new(&cfg);
+        let difference: Vec<f64> =
+            phi.iter().map(|&sp| pid.update_with(sp, None, sp, dt, false)).collect();
+        // The set-point's own derivative, a central difference of the samples.
+        let central: Vec<f64> =
+            (1..phi.len() - 1).map(|k| (phi[k + 1] - phi[k - 1]) / (2.0 * dt)).collect();
+        let analytic_c = &analytic[1..phi.len() - 1];
+        let difference_c = &difference[1..phi.len() - 1];
+        assert_eq!(lag_by_cross_correlation(&central, analytic_c, 20), 0, "analytic: no lag");
+        assert_eq!(lag_by_cross_correlation(analytic_c, &central, 20), 0);
+        // W/2 = 5 samples of the window and the filter's (1 − a)/a = τ_f/dt ≈ 3.2 at 50 Hz.
+        let a = pid.filter_coefficient();
+        let expected = FF_WINDOW as f64 / 2.0 + (1.0 - a) / a;
+        let lag = lag_by_cross_correlation(&central, difference_c, 20);
+        assert!((lag as f64 - expected).abs() <= 1.0, "difference lags {lag}, {expected:.1}");
+        // The same by the time of the peak (the push-off's fastest plantarflexion of the lever).
+        let at_peak =
+            |v: &[f64]| (0..v.len()).max_by(|&x, &y| v[x].abs().total_cmp(&v[y].abs())).unwrap();
+        let (pc, pa, pd) = (at_peak(&central), at_peak(analytic_c), at_peak(difference_c));
+        assert_eq!(pa, pc, "the analytic peak is the set-point's");
+        assert!(((pd - pc) as f64 - expected).abs() <= 1.5, "peaks {pc} vs {pd}");
+        // And the difference's RMS error against the derivative is many times the analytic's.
+        let rms = |v: &[f64]| {
+            (v.iter().zip(&central).map(|(x, c)| (x - c).powi(2)).sum::<f64>()
+                / central.len() as f64)
+                .sqrt()
+        };
+        // Measured: lag 8 (8.2 expected), peak 7 samples late; RMS against the derivative
+        // 0.004 rad/s analytic, 0.58 rad/s difference (the derivative's peak is 5.7 rad/s).
+        assert!(
+            rms(analytic_c) * 20.0 < rms(difference_c),
+            "{} {}",
+            rms(analytic_c),
+            rms(difference_c)
+        );
+    }
+
+    /// A tenth of the spring rate and no pretension: the MACCEPA's reach (≈ 91 N·m) is below
+    /// the push-off's torque (135 N·m).
+    const SOFT: &str = "[maccepa]\nspring_rate_n_per_m = 13000.0\npretension_mm = 0.0\n";
+
+    #[test]
+    fn where_the_set_point_is_clipped_the_alpha_term_is_zero_and_everything_finite() {
+        // Five times the torque (400 kg): beyond the torque clip (160 N·m) at push-off; and
+        // with a tenth of the spring rate, beyond the MACCEPA's reach too.
+        let (mut c, _) = reference_only("");
+        c.apply_tunable(crate::tunables::Tunable::MassKg, 400.0).unwrap();
+        let mut run = analytic_stride(&mut c, 0.05);
+        assert!(run.iter().any(|r| r.3.lever.limited && r.3.lever.reachable), "clipped");
+        let (mut c, _) = reference_only(SOFT);
+        let reach = c.actuator().peak().torque_nm;
+        run.extend(analytic_stride(&mut c, 0.05));
+        assert!(run.iter().any(|r| !r.3.lever.reachable), "out of reach ({reach} N·m)");
+        for (t, phi, ff, d) in &run {
+            assert!(phi.is_finite() && ff.is_finite(), "t {t}");
+            if d.lever.limited {
+                assert_eq!(*ff, 0.0, "θ fixed, α* held: no feed-forward at {t}");
+            }
+        }
+        // The α* term itself: 0 at the torque peak (k_α = 0), for a limited set-point, and for
+        // a rate that is not finite; the quotient where k_α is ordinary.
+        let at = *c.actuator();
+        let pk = at.peak();
+        let free = |alpha_rad| LeverSetpoint {
+            torque_nm: at.torque(alpha_rad),
+            alpha_rad,
+            reachable: true,
+            limited: false,
+        };
+        assert!(at.stiffness(pk.alpha_rad).abs() < FF_MIN_STIFFNESS_NM_PER_RAD);
+        assert_eq!(alpha_setpoint_rate(&at, &free(pk.alpha_rad), 1e4), 0.0);
+        assert_eq!(alpha_setpoint_rate(&at, &free(0.2), f64::NAN), 0.0);
+        assert_eq!(alpha_setpoint_rate(&at, &free(0.2), f64::INFINITY), 0.0);
+        let limited = LeverSetpoint { limited: true, ..free(0.2) };
+        assert_eq!(alpha_setpoint_rate(&at, &limited, 100.0), 0.0);
+        let want = 100.0 / at.stiffness(0.2);
+        assert!((alpha_setpoint_rate(&at, &free(0.2), 100.0) - want).abs() < 1e-15);
+        // Non-finite measured terms do not reach the command either.
+        let d = run[500].3;
+        assert_eq!(c.analytic_feedforward(f64::NAN, f64::INFINITY, &d, 1e-3), 0.0);
+    }
+
+    #[test]
+    fn the_analytic_model_walks_with_finite_commands_even_out_of_reach() {
+        // The controller on the simulator with the analytic model (the default) and a spring
+        // whose reach is below the push-off's torque: unreachable, then safe; every command
+        // finite.
+        assert_eq!(Config::default_config().pid.feedforward_model, "analytic");
+        let cfg = Config::from_toml_str(SOFT).unwrap();
+        assert_eq!(FeedforwardModel::NAMES, crate::config::PID_FEEDFORWARD_MODELS);
+        for name in FeedforwardModel::NAMES {
+            assert_eq!(FeedforwardModel::from_name(name).unwrap().name(), name);
+        }
+        let mut c = Controller::new(&cfg).unwrap();
+        assert_eq!(c.pid.feedforward_model(), FeedforwardModel::Analytic);
+        let mut sim = crate::sim::Simulator::new(&cfg).unwrap();
+        let mut unreachable = false;
+        for k in 1..=6000u64 {
+            let t = k * 1_000_000;
+            let out = sim.step(t);
+            let (cmd, st) = c.step(t, &out.sensor);
+            assert!(
+                cmd.motor_velocity_rad_s.is_finite() && cmd.moment_arm_setpoint_rad.is_finite()
+            );
+            assert!(c.pid.last_feedforward().is_finite());
+            unreachable |= st.fault_bits & fault::UNREACHABLE_TORQUE != 0;
+            sim.command(&cmd);
+        }
+        assert!(unreachable, "the demand went out of reach");
+    }
+
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() < 1e-9
     }
