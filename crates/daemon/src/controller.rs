@@ -45,6 +45,64 @@
 //!    rate (`limits.motor_velocity_max_rad_s`, `limits.motor_accel_max_rad_s2`) by ankle-core's
 //!    [`SetpointLimiter`] — the same code the motor sizing (`ankle_core::motor::fig6`) shapes a
 //!    stride's commands with, as stages 4–5's clips are ankle-core's [`LeverLimits::shape`].
+//!
+//!    **Feed-forward** `φ̇*_ff` (rad/s, joint side; `pid.feedforward` on/off,
+//!    `pid.feedforward_model`, [`FeedforwardModel`]). `"analytic"` (the default) differentiates
+//!    the set-point's own terms (stages 3–6):
+//!    `φ̇*_ff = θ̇ + α̇*`, `α̇* = τ̇_a / k_α(α*)` (the implicit-function derivative of the inverse
+//!    `T(α*, P) = τ_a`: `k_α = ∂T/∂α` at `α*` and the current pretension,
+//!    [`MaccepaAt::stiffness`], N·m/rad; the pretension is a set value, a live change of it is a
+//!    step that only the loop closes), `τ̇_a = τ̇_d − (τ̇_ET + τ̇_p)` (N·m/s), and
+//!    `τ̇_d = f m_r (ṡ τ_ref(φ_g) + s τ_ref′(φ_g) φ̇_g)`:
+//!    * `τ_ref′` (N·m per stride): the reference spline's analytic slope,
+//!      [`GaitCycle::ankle_torque_with_slope`];
+//!    * `φ̇_g` (1/s): [`PhaseEstimator::phase_with_rate`], from the phase's own expression:
+//!      `1/T̂`, or after the anchor `1/T_c − (Δ/τ_b) e^{−(t − t_s')/τ_b}` (the blend's rate
+//!      included), 0 while the phase is held; a heel strike's wrap of the phase is not
+//!      differentiated (the reference is periodic);
+//!    * `ṡ` (1/s): both included, the ramp-in's `ṙ = φ̇_g/N` while `r` rises (≤ 3 % of `τ̇_d`
+//!      at the default N = 3) and the fade's `−1/fade_out` (`−2/s`: not negligible while it
+//!      runs); live steps of `f`, `m_r` (tunables) are not differentiated.
+//!
+//!    Only `τ̇_d` is analytic. The measured terms have no analytic source (the sensor frame
+//!    carries no joint velocities): `θ̇` and `τ̇_ET + τ̇_p` are estimated by [`DifferenceRate`],
+//!    a [`FF_WINDOW`]-sample difference of the measured `θ` and of `τ_ET + τ_p` (the same
+//!    encoder-noise trade-off as before) through the derivative filter (`pid.derivative_cutoff_hz`,
+//!    τ_f = 3.2 ms): they lag by `W/2 + τ_f/dt` ≈ 8.2 samples (8 ms). The `α̇*` term is 0 where a
+//!    limit shaped the set-point (torque clip, reach, deflection clamp: `α*` is held there) or
+//!    `k_α` < [`FF_MIN_STIFFNESS_NM_PER_RAD`] (near the torque peak, where `k_α → 0`), and every
+//!    term falls back to 0 if not finite ([`alpha_setpoint_rate`]). `"difference"` is the earlier
+//!    model, kept bit for bit: `(φ*_k − φ*_{k−W}) / (W dt)` of the whole set-point, filtered,
+//!    ≈ 8 samples behind it (unit test: the lag by cross-correlation is 8, the peak 7 samples
+//!    late; the analytic one has none). A recorded configuration without the key replays with
+//!    `"difference"` ([`crate::replay::RECORDED_ABSENT_KEYS`]).
+//!
+//!    Measured, release, seed 1 (`ankled walk --strides 20 --motor ec4pole30_14`,
+//!    `ankled walk --strides 10` for the RE 30, and the in-process harness
+//!    `tests/tracking.rs print_figures`, 20 strides each, identical to the walk's figures for
+//!    the EC-4pole within 0.01 N·m); actuator RMS / peak, ankle at the true phase RMS / peak, %
+//!    of peak torque; moment-arm positive work, peak power, electrical energy against the ideal:
+//!
+//!    | motor, model | actuator | ankle | work, peak power, electrical |
+//!    |---|---|---|---|
+//!    | ec4pole30_14, difference | 1.9 / 8.2 | 2.8 / 18.3 | 1.00×, 0.90×, 0.94× |
+//!    | ec4pole30_14, analytic | 1.1 / 4.6 | 2.4 / 16.0 | 0.87×, 0.80×, 0.88× |
+//!    | re30_86 (walk, 10), difference | 8.5 / 18.1 | 9.0 / 27.4 | 0.91×, 0.45×, 0.07× |
+//!    | re30_86 (walk, 10), analytic | 8.3 / 16.9 | 8.8 / 26.3 | 0.86×, 0.46×, 0.07× |
+//!    | re30_86 (in process, 20), difference | 8.1 / 18.0 | 8.6 / 27.2 | 0.91×, 0.46×, 0.07× |
+//!    | re30_86 (in process, 20), analytic | 7.9 / 16.8 | 8.4 / 25.8 | 0.87×, 0.46×, 0.07× |
+//!
+//!    The EC-4pole's actuator error falls where the demand moves fastest (RMS by phase bin,
+//!    difference → analytic: 10–20 % 1.6 → 0.9, 50–60 % 2.7 → 1.4, 60–70 % 4.0 → 2.1,
+//!    90–100 % 1.7 → 0.8) and rises by 0.1–0.2 in the slow bins (0–10, 20–30, 70–90 %),
+//!    probably because the estimated `θ̇` keeps its 8 ms lag where the `α̇*` term no longer
+//!    shares it. The RE 30 is speed-limited either way (voltage-clipped cycles 1275 → 1103 in
+//!    the walk; the walk after was run on a loaded machine, 160 late commands). The
+//!    lower work ratio is not a loss: the net ankle work over a stride (in process, 8 strides)
+//!    is 25.46 J with the analytic model and 27.33 J with the difference against the
+//!    reference's 25.96 J: the difference model's lagging torque did ≈ 1.9 J per stride of
+//!    extra work on the ankle (net actuator work 13.02 J against 11.15 J), and the ideal's
+//!    positive work (20.1 J) is not matched by either.
 //! 8. **safety** ([`crate::safety::Supervisor::latch`]): latched faults replace the command by the
 //!    safe state (motor held, locks safe).
 //!
@@ -61,7 +119,7 @@
 //! cascade's usual 1/5–1/10 separation); 48° at 160/s,
 //! where the encoder quantum times `k_p` and the rate limit start to show. The feed-forward
 //! carries the set-point's motion, the loop only its error, so tracking is flat in `k_p` near
-//! the default. Where the drive saturates (the RE 30 86:1, speed-limited in every stride) no gain
+//! the default. (The sweep below is the `"difference"` feed-forward's, stage 7.) Where the drive saturates (the RE 30 86:1, speed-limited in every stride) no gain
 //! helps: the velocity the stride asks is beyond the motor. A bound from the drive's mechanical
 //! resonance (`k_p` 5–10/s for the RE 30) would matter on hardware with that resonance; the
 //! simulator has none, and there it only adds lag. So one default set, live-tunable as `pid.*`.

@@ -11,8 +11,16 @@
 //!
 //! | motor | actuator RMS / peak | ankle RMS / peak | work, peak power, electrical vs ideal |
 //! |---|---|---|---|
-//! | ec4pole30_14 | 1.9 % / 8.2 % | 2.8 % / 18.3 % | 1.01×, 0.91×, 0.94× |
-//! | re30_86 | 8.1 % / 18.0 % | 8.7 % / 30.3 % | 0.91×, 0.46×, 0.07× (ideal beyond the drive) |
+//! | ec4pole30_14 | 1.1 % / 4.6 % | 2.4 % / 16.0 % | 0.87×, 0.80×, 0.88× |
+//! | re30_86 | 7.9 % / 16.8 % | 8.4 % / 25.8 % | 0.87×, 0.46×, 0.07× (ideal beyond the drive) |
+//!
+//! with the analytic velocity feed-forward (`pid.feedforward_model = "analytic"`, the default;
+//! `EXTRA='[pid]\nfeedforward_model = "difference"'` before `cargo test` prints the other).
+//! With the set-point's difference (the model until then; the figures and bounds below were
+//! set with it): ec4pole30_14 1.9 % / 8.2 %, 2.8 % / 18.3 %, 1.00×, 0.90×, 0.94×; re30_86
+//! 8.1 % / 18.0 %, 8.6 % / 27.2 %, 0.91×, 0.46×, 0.07×. The lower work ratio is the lag's
+//! extra work gone (`controller` module docs, stage 7: the net ankle work is 0.98× the
+//! reference's with the analytic model, 1.05× with the difference).
 //!
 //! The ideal stride (`walk::ideal_stride`) takes the ET cable's share from knee-core's stride
 //! analysis of the gait, not from the walked cable (whose lock edges the controller commands):
@@ -20,8 +28,9 @@
 //! share. The pawl schedules agree (ET locked 38.9–63.1 % in the analysis, 39.2–63.3 % walked);
 //! the ideal's peak is now at the ET release (218 W at 64.6 %, knee-core unloading the cable
 //! over the servo latency, where the old ideal ramped the walked drop over a longer span), and
-//! its push-off peak (40–56 %) is 201 W. The walked peak (198 W) is at push-off: 0.99× the
-//! ideal's push-off peak, 0.91× its overall peak.
+//! its push-off peak (40–56 %) is 201 W. The walked peak with the difference feed-forward
+//! (198 W) is at push-off: 0.99× the ideal's push-off peak, 0.91× its overall peak; with the
+//! analytic one it is 175 W (0.87×, 0.80×).
 //!
 //! Before the phase was re-anchored at the CoP threshold (it was the sound heel strike, which
 //! follows the push-off peak) the EC-4pole's were 1.9 % / 8.6 %, 3.0 % / 18.5 %, and 1.03×,
@@ -41,11 +50,11 @@ fn walk(motor: &str, strides: u64) -> WalkSummary {
 }
 
 /// Goals (EC-4pole 30 14:1, 20 strides): actuator tracking RMS ≤ 5 % and peak ≤ 15 %: reached
-/// (1.9 %, 8.2 %). Ankle torque vs the reference at the true phase RMS ≤ 6 % and peak ≤ 20 %:
-/// reached (2.8 %, 18.3 %; the peak is at the ET release, half the cable's torque either side
-/// of it, `controller::EtRelease`). Work at the moment arm ≤ 1.3× the ideal: reached (1.01×);
-/// peak mechanical power ≤ 1.3×: reached (0.91×); electrical energy ≤ 1.3× the motor model's
-/// prediction: reached (0.94×).
+/// (1.1 %, 4.6 %; 1.9 %, 8.2 % with the difference feed-forward). Ankle torque vs the
+/// reference at the true phase RMS ≤ 6 % and peak ≤ 20 %: reached (2.4 %, 16.0 %; the peak is
+/// at the ET release, half the cable's torque either side of it, `controller::EtRelease`).
+/// Work at the moment arm ≤ 1.3× the ideal: reached (0.87×); peak mechanical power ≤ 1.3×:
+/// reached (0.80×); electrical energy ≤ 1.3× the motor model's prediction: reached (0.88×).
 #[test]
 fn the_ec4pole30_14_tracks_the_actuator_torque_within_the_goals() {
     let s = walk("ec4pole30_14", 20);
@@ -67,8 +76,9 @@ fn the_ec4pole30_14_tracks_the_actuator_torque_within_the_goals() {
 
 /// The as-built RE 30 86:1 (Flynn reports it undersized): the supply voltage clips the motor
 /// (its speed limit at the current drawn) in every scored stride, the velocity command sits at
-/// its limit for ≈ 2/3 of the cycles, and the tracking goals are not reached (actuator 8.1 % /
-/// 18.0 %, ankle 8.7 % / 30.3 %). The ideal stride asks the motor model for 8.4× its speed
+/// its limit for ≈ 2/3 of the cycles, and the tracking goals are not reached (actuator 7.9 % /
+/// 16.8 %, ankle 8.4 % / 25.8 %; 8.1 % / 18.0 %, 8.6 % / 27.2 % with the difference
+/// feed-forward). The ideal stride asks the motor model for 8.4× its speed
 /// limit and ≈ 7.6× its RMS current: the drive cannot deliver the stride within its limits.
 #[test]
 fn the_re30_86_is_speed_limited_in_every_stride_as_flynn_reports() {
