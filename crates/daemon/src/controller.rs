@@ -60,9 +60,10 @@
 //!      `1/T̂`, or after the anchor `1/T_c − (Δ/τ_b) e^{−(t − t_s')/τ_b}` (the blend's rate
 //!      included), 0 while the phase is held; a heel strike's wrap of the phase is not
 //!      differentiated (the reference is periodic);
-//!    * `ṡ` (1/s): both included, the ramp-in's `ṙ = φ̇_g/N` while `r` rises (≤ 3 % of `τ̇_d`
-//!      at the default N = 3) and the fade's `−1/fade_out` (`−2/s`: not negligible while it
-//!      runs); live steps of `f`, `m_r` (tunables) are not differentiated.
+//!    * `ṡ` (1/s): both included, the ramp-in's `ṙ = φ̇_g/N` while `r` rises (`ṙ τ_ref` ≤
+//!      45 N·m/s at the default N = 3, small against the push-off's ≈ 1 kN·m/s, but free) and
+//!      the fade's `−1/fade_out` (−2/s: `τ_d` falls by up to 270 N·m/s while it runs); live
+//!      steps of `f`, `m_r` (tunables) are not differentiated.
 //!
 //!    Only `τ̇_d` is analytic. The measured terms have no analytic source (the sensor frame
 //!    carries no joint velocities): `θ̇` and `τ̇_ET + τ̇_p` are estimated by [`DifferenceRate`],
@@ -119,8 +120,9 @@
 //! cascade's usual 1/5–1/10 separation); 48° at 160/s,
 //! where the encoder quantum times `k_p` and the rate limit start to show. The feed-forward
 //! carries the set-point's motion, the loop only its error, so tracking is flat in `k_p` near
-//! the default. (The sweep below is the `"difference"` feed-forward's, stage 7.) Where the drive saturates (the RE 30 86:1, speed-limited in every stride) no gain
-//! helps: the velocity the stride asks is beyond the motor. A bound from the drive's mechanical
+//! the default (the sweep below is the `"difference"` feed-forward's, stage 7). Where the drive
+//! saturates (the RE 30 86:1, speed-limited in every stride) no gain helps: the velocity the
+//! stride asks is beyond the motor. A bound from the drive's mechanical
 //! resonance (`k_p` 5–10/s for the RE 30) would matter on hardware with that resonance; the
 //! simulator has none, and there it only adds lag. So one default set, live-tunable as `pid.*`.
 //! Measured (`ankled walk --strides 10 --motor M --config F`, F = `[pid] kp_per_s = K`, release,
@@ -449,7 +451,7 @@ pub const FF_WINDOW: usize = 10;
 /// Below this MACCEPA stiffness `k_α = ∂T/∂α` at `α*`, N·m/rad, the analytic feed-forward's
 /// `τ̇_a / k_α` term is 0: near the torque peak (where `k_α` → 0) and around the neutral without
 /// pretension the division would blow up. ≈ 10 % of `k_α(0)` at the default 7 mm pretension
-/// (108 N·m/rad); the rising branch's stiffness in the stride is 100–900 N·m/rad.
+/// (108 N·m/rad; ≈ 860 N·m/rad near 34°, `configs/default.toml`'s `[maccepa]` note).
 pub const FF_MIN_STIFFNESS_NM_PER_RAD: f64 = 10.0;
 
 impl PositionPid {
