@@ -98,7 +98,8 @@
 //!    90–100 % 1.7 → 0.8) and rises by 0.1–0.2 in the slow bins (0–10, 20–30, 70–90 %),
 //!    probably because the estimated `θ̇` keeps its 8 ms lag where the `α̇*` term no longer
 //!    shares it. The RE 30 is speed-limited either way (voltage-clipped cycles 1275 → 1103 in
-//!    the walk; the walk after was run on a loaded machine, 160 late commands). The
+//!    the walk, run on a loaded machine, 160 late commands; a second run: 8.3 / 17.2,
+//!    8.8 / 27.0, 1166 clipped). The
 //!    lower work ratio is not a loss: the net ankle work over a stride (in process, 8 strides)
 //!    is 25.46 J with the analytic model and 27.33 J with the difference against the
 //!    reference's 25.96 J: the difference model's lagging torque did ≈ 1.9 J per stride of
