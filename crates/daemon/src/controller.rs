@@ -45,6 +45,66 @@
 //!    rate (`limits.motor_velocity_max_rad_s`, `limits.motor_accel_max_rad_s2`) by ankle-core's
 //!    [`SetpointLimiter`] — the same code the motor sizing (`ankle_core::motor::fig6`) shapes a
 //!    stride's commands with, as stages 4–5's clips are ankle-core's [`LeverLimits::shape`].
+//!
+//!    **Feed-forward** `φ̇*_ff` (rad/s, joint side; `pid.feedforward` on/off,
+//!    `pid.feedforward_model`, [`FeedforwardModel`]). `"analytic"` (the default) differentiates
+//!    the set-point's own terms (stages 3–6):
+//!    `φ̇*_ff = θ̇ + α̇*`, `α̇* = τ̇_a / k_α(α*)` (the implicit-function derivative of the inverse
+//!    `T(α*, P) = τ_a`: `k_α = ∂T/∂α` at `α*` and the current pretension,
+//!    [`MaccepaAt::stiffness`], N·m/rad; the pretension is a set value, a live change of it is a
+//!    step that only the loop closes), `τ̇_a = τ̇_d − (τ̇_ET + τ̇_p)` (N·m/s), and
+//!    `τ̇_d = f m_r (ṡ τ_ref(φ_g) + s τ_ref′(φ_g) φ̇_g)`:
+//!    * `τ_ref′` (N·m per stride): the reference spline's analytic slope,
+//!      [`GaitCycle::ankle_torque_with_slope`];
+//!    * `φ̇_g` (1/s): [`PhaseEstimator::phase_with_rate`], from the phase's own expression:
+//!      `1/T̂`, or after the anchor `1/T_c − (Δ/τ_b) e^{−(t − t_s')/τ_b}` (the blend's rate
+//!      included), 0 while the phase is held; a heel strike's wrap of the phase is not
+//!      differentiated (the reference is periodic);
+//!    * `ṡ` (1/s): both included, the ramp-in's `ṙ = φ̇_g/N` while `r` rises (`ṙ τ_ref` ≤
+//!      45 N·m/s at the default N = 3, small against the push-off's ≈ 1 kN·m/s, but free) and
+//!      the fade's `−1/fade_out` (−2/s: `τ_d` falls by up to 270 N·m/s while it runs); live
+//!      steps of `f`, `m_r` (tunables) are not differentiated.
+//!
+//!    Only `τ̇_d` is analytic. The measured terms have no analytic source (the sensor frame
+//!    carries no joint velocities): `θ̇` and `τ̇_ET + τ̇_p` are estimated by [`DifferenceRate`],
+//!    a [`FF_WINDOW`]-sample difference of the measured `θ` and of `τ_ET + τ_p` (the same
+//!    encoder-noise trade-off as before) through the derivative filter (`pid.derivative_cutoff_hz`,
+//!    τ_f = 3.2 ms): they lag by `W/2 + τ_f/dt` ≈ 8.2 samples (8 ms). The `α̇*` term is 0 where a
+//!    limit shaped the set-point (torque clip, reach, deflection clamp: `α*` is held there) or
+//!    `k_α` < [`FF_MIN_STIFFNESS_NM_PER_RAD`] (near the torque peak, where `k_α → 0`), and every
+//!    term falls back to 0 if not finite ([`alpha_setpoint_rate`]). `"difference"` is the earlier
+//!    model, kept bit for bit: `(φ*_k − φ*_{k−W}) / (W dt)` of the whole set-point, filtered,
+//!    ≈ 8 samples behind it (unit test: the lag by cross-correlation is 8, the peak 7 samples
+//!    late; the analytic one has none). A recorded configuration without the key replays with
+//!    `"difference"` ([`crate::replay::RECORDED_ABSENT_KEYS`]).
+//!
+//!    Measured, release, seed 1 (`ankled walk --strides 20 --motor ec4pole30_14`,
+//!    `ankled walk --strides 10` for the RE 30, and the in-process harness
+//!    `tests/tracking.rs print_figures`, 20 strides each, identical to the walk's figures for
+//!    the EC-4pole within 0.01 N·m); actuator RMS / peak, ankle at the true phase RMS / peak, %
+//!    of peak torque; moment-arm positive work, peak power, electrical energy against the ideal:
+//!
+//!    | motor, model | actuator | ankle | work, peak power, electrical |
+//!    |---|---|---|---|
+//!    | ec4pole30_14, difference | 1.9 / 8.2 | 2.8 / 18.3 | 1.00×, 0.90×, 0.94× |
+//!    | ec4pole30_14, analytic | 1.1 / 4.6 | 2.4 / 16.0 | 0.87×, 0.80×, 0.88× |
+//!    | re30_86 (walk, 10), difference | 8.5 / 18.1 | 9.0 / 27.4 | 0.91×, 0.45×, 0.07× |
+//!    | re30_86 (walk, 10), analytic | 8.3 / 16.9 | 8.8 / 26.3 | 0.86×, 0.46×, 0.07× |
+//!    | re30_86 (in process, 20), difference | 8.1 / 18.0 | 8.6 / 27.2 | 0.91×, 0.46×, 0.07× |
+//!    | re30_86 (in process, 20), analytic | 7.9 / 16.8 | 8.4 / 25.8 | 0.87×, 0.46×, 0.07× |
+//!
+//!    The EC-4pole's actuator error falls where the demand moves fastest (RMS by phase bin,
+//!    difference → analytic: 10–20 % 1.6 → 0.9, 50–60 % 2.7 → 1.4, 60–70 % 4.0 → 2.1,
+//!    90–100 % 1.7 → 0.8) and rises by 0.1–0.2 in the slow bins (0–10, 20–30, 70–90 %),
+//!    probably because the estimated `θ̇` keeps its 8 ms lag where the `α̇*` term no longer
+//!    shares it. The RE 30 is speed-limited either way (voltage-clipped cycles 1275 → 1103 in
+//!    the walk, run on a loaded machine, 160 late commands; a second run: 8.3 / 17.2,
+//!    8.8 / 27.0, 1166 clipped). The
+//!    lower work ratio is not a loss: the net ankle work over a stride (in process, 8 strides)
+//!    is 25.46 J with the analytic model and 27.33 J with the difference against the
+//!    reference's 25.96 J: the difference model's lagging torque did ≈ 1.9 J per stride of
+//!    extra work on the ankle (net actuator work 13.02 J against 11.15 J), and the ideal's
+//!    positive work (20.1 J) is not matched by either.
 //! 8. **safety** ([`crate::safety::Supervisor::latch`]): latched faults replace the command by the
 //!    safe state (motor held, locks safe).
 //!
@@ -61,8 +121,9 @@
 //! cascade's usual 1/5–1/10 separation); 48° at 160/s,
 //! where the encoder quantum times `k_p` and the rate limit start to show. The feed-forward
 //! carries the set-point's motion, the loop only its error, so tracking is flat in `k_p` near
-//! the default. Where the drive saturates (the RE 30 86:1, speed-limited in every stride) no gain
-//! helps: the velocity the stride asks is beyond the motor. A bound from the drive's mechanical
+//! the default (the sweep below is the `"difference"` feed-forward's, stage 7). Where the drive
+//! saturates (the RE 30 86:1, speed-limited in every stride) no gain helps: the velocity the
+//! stride asks is beyond the motor. A bound from the drive's mechanical
 //! resonance (`k_p` 5–10/s for the RE 30) would matter on hardware with that resonance; the
 //! simulator has none, and there it only adds lag. So one default set, live-tunable as `pid.*`.
 //! Measured (`ankled walk --strides 10 --motor M --config F`, F = `[pid] kp_per_s = K`, release,
@@ -105,7 +166,7 @@ pub use crate::si::{
 };
 use crate::si::{deg_to_rad, mm_to_m, ms_to_s};
 use ankle_core::GaitCycle;
-use ankle_core::command::{LeverLimits, SetpointLimiter};
+use ankle_core::command::{LeverLimits, LeverSetpoint, SetpointLimiter};
 use ankle_core::maccepa::MaccepaAt;
 use ankle_core::spring::ParallelSpring;
 use ankle_msgs::{CommandFrame, SensorFrame, StatusFrame, fault, gait_state, lock, mode};
@@ -240,24 +301,33 @@ impl PhaseEstimator {
     /// controller calls [`Self::sound_heel_strike`] at the stride's anchor event, the CoP
     /// threshold.
     pub fn phase(&self, t_s: f64) -> Option<f64> {
+        self.phase_with_rate(t_s).map(|(ph, _)| ph)
+    }
+    /// [`Self::phase`] and its rate `dφ/dt`, 1/s, derived from the same expression (not a
+    /// difference): `1/T̂` before the stride's anchor; after it `1/T_c − (Δ/τ_b) e^{−(t − t_s')/τ_b}`
+    /// (this stride's own rate and the re-anchoring blend's); 0 where the phase is held at 0 or
+    /// at [`LATE_STRIDE_PHASE`]. The phase is the one [`Self::phase`] returns, bit for bit.
+    pub fn phase_with_rate(&self, t_s: f64) -> Option<(f64, f64)> {
         let hs = self.last_hs_s?;
         let dt = t_s - hs;
         if !(dt >= 0.0) || dt > self.max_s {
             return None;
         }
-        let ph = match (self.sound_hs_s, self.sound_phase) {
+        let (ph, rate) = match (self.sound_hs_s, self.sound_phase) {
             (Some(ts), Some(ps)) if t_s >= ts => {
                 let tc = ((ts - hs) / ps).clamp(self.min_s, self.max_s);
-                let blend = if self.blend_s > 0.0 {
-                    self.sound_offset * (-(t_s - ts) / self.blend_s).exp()
+                let (blend, blend_rate) = if self.blend_s > 0.0 {
+                    let b = self.sound_offset * (-(t_s - ts) / self.blend_s).exp();
+                    (b, -b / self.blend_s)
                 } else {
-                    0.0
+                    (0.0, 0.0)
                 };
-                ps + (t_s - ts) / tc + blend
+                (ps + (t_s - ts) / tc + blend, 1.0 / tc + blend_rate)
             }
-            _ => dt / self.stride_s,
+            _ => (dt / self.stride_s, 1.0 / self.stride_s),
         };
-        Some(ph.clamp(0.0, LATE_STRIDE_PHASE))
+        let held = !(ph > 0.0 && ph < LATE_STRIDE_PHASE);
+        Some((ph.clamp(0.0, LATE_STRIDE_PHASE), if held { 0.0 } else { rate }))
     }
     /// Current stride estimate, s.
     pub fn stride_s(&self) -> f64 {
@@ -273,6 +343,87 @@ impl PhaseEstimator {
     }
 }
 
+/// Which feed-forward velocity `φ̇*_ff` the position loop adds (`[pid] feedforward_model`;
+/// module docs, stage 7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FeedforwardModel {
+    /// From the set-point's own terms: `θ̇ + τ̇_a / k_α`, the reference's part analytic.
+    Analytic,
+    /// A [`FF_WINDOW`]-sample difference of `φ*`, then the derivative filter (the model before
+    /// the analytic one; recorded configurations without the key replay with it).
+    Difference,
+}
+
+impl FeedforwardModel {
+    /// The configuration's words, in the order of the variants.
+    pub const NAMES: [&'static str; 2] = ["analytic", "difference"];
+    /// The model of a configuration word.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "analytic" => Some(Self::Analytic),
+            "difference" => Some(Self::Difference),
+            _ => None,
+        }
+    }
+    /// The configuration word.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Analytic => "analytic",
+            Self::Difference => "difference",
+        }
+    }
+}
+
+/// The filtered rate of a sampled signal: `(x_k − x_{k−W}) / (W dt)` with `W` = [`FF_WINDOW`]
+/// (0 until `W` samples are in), through the first-order filter `r ← r + a (v − r)`. Its lag is
+/// `W/2` samples (the difference's centre) plus the filter's `(1 − a)/a ≈ τ_f/dt` samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DifferenceRate {
+    /// The last `W` samples (a ring; `history[head]` is the oldest once full).
+    history: [f64; FF_WINDOW],
+    filled: usize,
+    head: usize,
+    rate: f64,
+}
+
+impl Default for DifferenceRate {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl DifferenceRate {
+    /// Empty: the rate is 0 until the window is full.
+    pub const fn new() -> Self {
+        Self { history: [0.0; FF_WINDOW], filled: 0, head: 0, rate: 0.0 }
+    }
+    /// Empties the window and zeroes the filter.
+    pub fn reset(&mut self) {
+        self.filled = 0;
+        self.head = 0;
+        self.rate = 0.0;
+    }
+    /// Takes sample `x` (period `dt`, s) and returns the filtered rate, units of `x` per s;
+    /// `a` is the filter coefficient `dt / (dt + τ_f)`.
+    #[inline]
+    pub fn update(&mut self, x: f64, dt: f64, a: f64) -> f64 {
+        let v = if self.filled == FF_WINDOW {
+            (x - self.history[self.head]) / (FF_WINDOW as f64 * dt)
+        } else {
+            0.0
+        };
+        self.rate += a * (v - self.rate);
+        self.history[self.head] = x;
+        self.head = (self.head + 1) % FF_WINDOW;
+        self.filled = (self.filled + 1).min(FF_WINDOW);
+        self.rate
+    }
+    /// The last rate returned.
+    pub fn rate(&self) -> f64 {
+        self.rate
+    }
+}
+
 /// The moment-arm position loop (module docs, stage 7). Works in joint-side rad and rad/s.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PositionPid {
@@ -280,23 +431,29 @@ pub struct PositionPid {
     ki: f64,
     kd: f64,
     feedforward: bool,
+    model: FeedforwardModel,
     integral_limit: f64,
     /// Derivative filter coefficient a = dt / (dt + 1/(2π f_c)).
     deriv_a: f64,
     integral: f64,
     prev_error: Option<f64>,
     deriv: f64,
-    /// The last `FF_WINDOW` set-points (a ring), for the feed-forward velocity.
-    history: [f64; FF_WINDOW],
-    filled: usize,
-    head: usize,
+    /// The difference model's set-point rate.
+    sp_rate: DifferenceRate,
     ff: f64,
 }
 
 /// Samples spanned by the feed-forward velocity estimate `(φ*_k − φ*_{k−W}) / (W dt)`: a 10 ms
 /// baseline at 1 kHz divides the set-point's encoder noise by W (a one-sample difference would
 /// amplify the quantum into hundreds of rad/s at the motor shaft) at a cost of W/2 samples of lag.
+/// The analytic model differences the measured terms (`θ`, `τ_ET + τ_p`) over the same window.
 pub const FF_WINDOW: usize = 10;
+
+/// Below this MACCEPA stiffness `k_α = ∂T/∂α` at `α*`, N·m/rad, the analytic feed-forward's
+/// `τ̇_a / k_α` term is 0: near the torque peak (where `k_α` → 0) and around the neutral without
+/// pretension the division would blow up. ≈ 10 % of `k_α(0)` at the default 7 mm pretension
+/// (108 N·m/rad; ≈ 860 N·m/rad near 34°, `configs/default.toml`'s `[maccepa]` note).
+pub const FF_MIN_STIFFNESS_NM_PER_RAD: f64 = 10.0;
 
 impl PositionPid {
     /// From `[pid]` at control period `dt`.
@@ -309,29 +466,57 @@ impl PositionPid {
             ki: p.ki_per_s2,
             kd: p.kd,
             feedforward: p.feedforward,
+            model: FeedforwardModel::from_name(&p.feedforward_model)
+                .unwrap_or(FeedforwardModel::Analytic),
             integral_limit: deg_to_rad(p.integral_limit_deg_s),
             deriv_a: dt / (dt + tau),
             integral: 0.0,
             prev_error: None,
             deriv: 0.0,
-            history: [0.0; FF_WINDOW],
-            filled: 0,
-            head: 0,
+            sp_rate: DifferenceRate::new(),
             ff: 0.0,
         }
+    }
+    /// Whether the feed-forward is on (`pid.feedforward`).
+    pub fn feedforward(&self) -> bool {
+        self.feedforward
+    }
+    /// The feed-forward model (`pid.feedforward_model`).
+    pub fn feedforward_model(&self) -> FeedforwardModel {
+        self.model
+    }
+    /// The derivative filter's coefficient `a = dt / (dt + 1/(2π f_c))`.
+    pub fn filter_coefficient(&self) -> f64 {
+        self.deriv_a
+    }
+    /// The last feed-forward velocity, rad/s (0 with the feed-forward off).
+    pub fn last_feedforward(&self) -> f64 {
+        self.ff
     }
     /// Clears the integral and the derivative history (after a safe state).
     pub fn reset(&mut self) {
         self.integral = 0.0;
         self.prev_error = None;
         self.deriv = 0.0;
-        self.filled = 0;
-        self.head = 0;
+        self.sp_rate.reset();
         self.ff = 0.0;
     }
     /// Joint-side velocity command, rad/s, for set-point `sp` and measurement `pv` (rad), period
-    /// `dt`; `saturated` freezes the integral (anti-windup).
+    /// `dt`; `saturated` freezes the integral (anti-windup). The feed-forward is the difference
+    /// model's, whatever the configured model ([`Self::update_with`] takes the analytic one).
     pub fn update(&mut self, sp: f64, pv: f64, dt: f64, saturated: bool) -> f64 {
+        self.update_with(sp, None, pv, dt, saturated)
+    }
+    /// [`Self::update`] with the feed-forward velocity `sp_rate` (rad/s) given: `Some` is used
+    /// as it is (the analytic model, [`Controller`]), `None` is the difference model's.
+    pub fn update_with(
+        &mut self,
+        sp: f64,
+        sp_rate: Option<f64>,
+        pv: f64,
+        dt: f64,
+        saturated: bool,
+    ) -> f64 {
         let e = sp - pv;
         if !saturated {
             self.integral =
@@ -341,19 +526,29 @@ impl PositionPid {
         self.prev_error = Some(e);
         self.deriv += self.deriv_a * (de - self.deriv);
         if self.feedforward {
-            // history[head] is the oldest stored set-point once the ring is full.
-            let v = if self.filled == FF_WINDOW {
-                (sp - self.history[self.head]) / (FF_WINDOW as f64 * dt)
-            } else {
-                0.0
+            self.ff = match sp_rate {
+                Some(v) => v,
+                None => self.sp_rate.update(sp, dt, self.deriv_a),
             };
-            self.ff += self.deriv_a * (v - self.ff);
         }
-        self.history[self.head] = sp;
-        self.head = (self.head + 1) % FF_WINDOW;
-        self.filled = (self.filled + 1).min(FF_WINDOW);
         self.ff + self.kp * e + self.integral + self.kd * self.deriv
     }
+}
+
+/// The analytic model's `α̇* = τ̇_a / k_α(α*)`, rad/s, for the shaped set-point `lever` on `at`
+/// and the actuator torque's rate `torque_rate_nm_s`: 0 where a limit shaped the set-point (the
+/// torque clip, the reach, the deflection clamp: there `α*` does not follow `τ_a`), where
+/// `k_α` < [`FF_MIN_STIFFNESS_NM_PER_RAD`], and for anything not finite.
+pub fn alpha_setpoint_rate(at: &MaccepaAt, lever: &LeverSetpoint, torque_rate_nm_s: f64) -> f64 {
+    if lever.limited {
+        return 0.0;
+    }
+    let k = at.stiffness(lever.alpha_rad);
+    if !(k >= FF_MIN_STIFFNESS_NM_PER_RAD) {
+        return 0.0;
+    }
+    let v = torque_rate_nm_s / k;
+    if v.is_finite() { v } else { 0.0 }
 }
 
 /// The hand-over of the ET cable's ankle torque to the actuator across a release the
@@ -524,6 +719,10 @@ pub struct Controller {
     gait: GaitStateMachine,
     phase: PhaseEstimator,
     pid: PositionPid,
+    /// The analytic feed-forward's estimates of the measured terms' rates: `θ̇` and
+    /// `τ̇_ET + τ̇_p` (module docs, stage 7).
+    theta_rate: DifferenceRate,
+    shares_rate: DifferenceRate,
     safety: Supervisor,
     seq: u64,
     /// The motor command's velocity and rate limits, holding the previous command.
@@ -547,6 +746,20 @@ pub struct Controller {
     /// The id of the newest tare request taken, and a finished tare's outcome to publish.
     tare_seen: u64,
     tare_done: Option<(u64, crate::fitting::TareOutcome)>,
+}
+
+/// Stages 4–6 of one step ([`Controller::demand`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Demand {
+    /// The torque scale `s = s_fade · r`.
+    scale: f64,
+    /// `τ_d`, N·m, and its analytic rate `τ̇_d`, N·m/s.
+    tau_d: f64,
+    tau_d_rate: f64,
+    /// The shaped lever set-point (`τ_a`, `α*`, reachable, limited).
+    lever: LeverSetpoint,
+    /// `φ* = θ + α*`, rad.
+    phi_sp: f64,
 }
 
 /// Why the controller refused a tunable (all `Copy`: built on the control thread).
@@ -614,6 +827,8 @@ impl Controller {
             )
             .with_blend_s(1.0 / cfg.pid.kp_per_s),
             pid: PositionPid::new(cfg),
+            theta_rate: DifferenceRate::new(),
+            shares_rate: DifferenceRate::new(),
             safety: Supervisor::new(cfg),
             seq: 0,
             limiter: SetpointLimiter::new(command_limits_from(cfg)),
@@ -723,6 +938,80 @@ impl Controller {
         }
     }
 
+    /// The rate of [`Self::torque_scale`] at `t_ns`, 1/s: `−1/fade` while the fade runs, else 0.
+    fn torque_scale_rate(&self, t_ns: u64) -> f64 {
+        match self.fade_start_ns {
+            Some(t0) if !self.forced_stop && self.p.fade_ns > 0 => {
+                let x = 1.0 - t_ns.saturating_sub(t0) as f64 / self.p.fade_ns as f64;
+                if x > 0.0 && x <= 1.0 { -1e9 / self.p.fade_ns as f64 } else { 0.0 }
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Stages 4–6 at `t_ns` for the phase and its rate `phase` (stage 3), the ET cable's and
+    /// the parallel spring's shares (N·m) and the ankle angle `theta` (rad): the desired
+    /// torque, its analytic rate, the shaped lever set-point and `φ*` (module docs). Updates
+    /// the ramp-in factor (it never falls within a ramp).
+    fn demand(
+        &mut self,
+        t_ns: u64,
+        phase: Option<(f64, f64)>,
+        tau_et: f64,
+        tau_p: f64,
+        theta: f64,
+    ) -> Demand {
+        // 4. desired torque and the actuator's share (the fade and the ramp-in)
+        // Within one ramp the factor never falls: the phase estimate steps back a little when it
+        // re-anchors at the sound heel strike, and the torque must not dip with it. Without a
+        // phase (fallback) the factor holds; the torque is zero there anyway.
+        let r = ramp_factor(
+            self.p.ramp_strides,
+            self.phase.strikes().saturating_sub(self.ramp_origin),
+            phase.map(|(ph, _)| ph),
+        );
+        // ṙ = φ̇_g / N while r rises through the stride (below 1, not held by the max).
+        let ramp_rate = match phase {
+            Some((_, w)) if r > 0.0 && r < 1.0 && r >= self.ramp => w / self.p.ramp_strides,
+            _ => 0.0,
+        };
+        if phase.is_some() {
+            self.ramp = self.ramp.max(r);
+        }
+        let fade = self.torque_scale(t_ns);
+        let scale = fade * self.ramp;
+        let scale_rate = self.torque_scale_rate(t_ns) * self.ramp + fade * ramp_rate;
+        let (tau_d, tau_d_rate) = match phase {
+            Some((ph, w)) => {
+                let (tau_ref, slope) = self.reference.ankle_torque_with_slope(ph);
+                let gain = self.p.torque_fraction * self.p.mass_ratio;
+                (
+                    scale * self.p.torque_fraction * self.p.mass_ratio * tau_ref,
+                    gain * (scale_rate * tau_ref + scale * slope * w),
+                )
+            }
+            None => (0.0, 0.0),
+        };
+        // 4–5. the torque clip, the MACCEPA inverse (rising branch) clipped at the reach, the
+        // deflection clamp: ankle-core's set-point shaping, shared with the motor sizing.
+        let lever = self.p.lever.shape(&self.actuator, tau_d - tau_et - tau_p);
+        // 6. moment-arm set-point relative to the shank
+        let phi_sp = theta + lever.alpha_rad;
+        Demand { scale, tau_d, tau_d_rate, lever, phi_sp }
+    }
+
+    /// The analytic feed-forward `φ̇*_ff = θ̇ + τ̇_a / k_α(α*)`, rad/s (module docs, stage 7):
+    /// `τ̇_a = τ̇_d − (τ̇_ET + τ̇_p)` with `τ̇_d` of [`Self::demand`] and the measured terms'
+    /// rates estimated by [`DifferenceRate`] from `theta` and `shares_nm = τ_ET + τ_p`, period
+    /// `dt`. Finite always (0 in place of anything that is not).
+    fn analytic_feedforward(&mut self, theta: f64, shares_nm: f64, d: &Demand, dt: f64) -> f64 {
+        let a = self.pid.filter_coefficient();
+        let theta_rate = finite_or_zero(self.theta_rate.update(theta, dt, a));
+        let shares_rate = finite_or_zero(self.shares_rate.update(shares_nm, dt, a));
+        let alpha_rate = alpha_setpoint_rate(&self.actuator, &d.lever, d.tau_d_rate - shares_rate);
+        finite_or_zero(theta_rate + alpha_rate)
+    }
+
     /// One control cycle at controller time `t_ns` with the newest sensor frame `s` (module docs).
     pub fn step(&mut self, t_ns: u64, s: &SensorFrame) -> (CommandFrame, StatusFrame) {
         self.seq += 1;
@@ -775,41 +1064,22 @@ impl Controller {
         if sound_heel_strike {
             self.phase.sound_heel_strike(t_s);
         }
-        let phase = if state == GaitState::Fallback { None } else { self.phase.phase(t_s) };
+        let phase_w =
+            if state == GaitState::Fallback { None } else { self.phase.phase_with_rate(t_s) };
+        let phase = phase_w.map(|(ph, _)| ph);
 
-        // 4. desired torque and the actuator's share (the fade and the ramp-in)
-        // Within one ramp the factor never falls: the phase estimate steps back a little when it
-        // re-anchors at the sound heel strike, and the torque must not dip with it. Without a
-        // phase (fallback) the factor holds; the torque is zero there anyway.
-        let r = ramp_factor(
-            self.p.ramp_strides,
-            self.phase.strikes().saturating_sub(self.ramp_origin),
-            phase,
-        );
-        if phase.is_some() {
-            self.ramp = self.ramp.max(r);
-        }
-        let scale = self.torque_scale(t_ns) * self.ramp;
-        let tau_d = match phase {
-            Some(ph) => {
-                scale
-                    * self.p.torque_fraction
-                    * self.p.mass_ratio
-                    * self.reference.sample(ph).ankle_torque_nm
-            }
-            None => 0.0,
-        };
         // A frame that failed its checks contributes nothing (its values may be NaN).
         let (tau_et, tau_p) = if usable {
             (self.et_share(s, locks.et_lock, t_s), self.parallel_torque(s.ankle_angle_rad))
         } else {
             (0.0, 0.0)
         };
-        // 4–5. the torque clip, the MACCEPA inverse (rising branch) clipped at the reach, the
-        // deflection clamp: ankle-core's set-point shaping, shared with the motor sizing.
-        let lever = self.p.lever.shape(&self.actuator, tau_d - tau_et - tau_p);
-        let (tau_a, alpha, reachable) = (lever.torque_nm, lever.alpha_rad, lever.reachable);
-        if lever.limited {
+        let theta = if usable { s.ankle_angle_rad } else { finite_or_zero(s.ankle_angle_rad) };
+        // 4–6. desired torque, the lever set-point, φ* = θ + α*
+        let d = self.demand(t_ns, phase_w, tau_et, tau_p, theta);
+        let (scale, tau_d, phi_sp) = (d.scale, d.tau_d, d.phi_sp);
+        let (tau_a, alpha, reachable) = (d.lever.torque_nm, d.lever.alpha_rad, d.lever.reachable);
+        if d.lever.limited {
             bits |= fault::LIMITED;
         }
         if reachable {
@@ -820,10 +1090,6 @@ impl Controller {
                 bits |= fault::UNREACHABLE_TORQUE;
             }
         }
-
-        // 6. moment-arm set-point relative to the shank
-        let theta = if usable { s.ankle_angle_rad } else { finite_or_zero(s.ankle_angle_rad) };
-        let phi_sp = theta + alpha;
 
         // 8 (latch first, so the PID is not run into a safe state)
         let latched = self.safety.latch(t_ns, bits);
@@ -845,7 +1111,10 @@ impl Controller {
         // 7. PID → motor velocity, with range and rate limits
         let (motor_cmd, wa, et) = if m == mode::RUNNING || m == mode::FADE_OUT {
             let sat_prev = self.limiter.saturated();
-            let joint = self.pid.update(phi_sp, s.moment_arm_angle_rad, dt, sat_prev);
+            let ff = (self.pid.feedforward()
+                && self.pid.feedforward_model() == FeedforwardModel::Analytic)
+                .then(|| self.analytic_feedforward(theta, tau_et + tau_p, &d, dt));
+            let joint = self.pid.update_with(phi_sp, ff, s.moment_arm_angle_rad, dt, sat_prev);
             // Velocity and rate limits: ankle-core's limiter, shared with the motor sizing.
             let shaped = self.limiter.limit(joint * self.p.gear_ratio, dt);
             if shaped.limited {
@@ -855,6 +1124,8 @@ impl Controller {
             (shaped.velocity_rad_s, lk(locks.wa_lock), lk(locks.et_lock))
         } else {
             self.pid.reset();
+            self.theta_rate.reset();
+            self.shares_rate.reset();
             self.limiter.hold(0.0);
             (0.0, self.p.safe_wa, self.p.safe_et)
         };
@@ -1167,6 +1438,215 @@ mod tests {
         assert!((c.phase.blend_s() - 1.0 / cfg.pid.kp_per_s).abs() < 1e-15);
         c.apply_tunable(crate::tunables::Tunable::PidKp, 20.0).unwrap();
         assert_eq!(c.phase.blend_s(), 0.05);
+    }
+
+    #[test]
+    fn the_phase_rate_is_the_derivative_of_the_phase_through_the_re_anchoring_blend() {
+        // As the blend test: φ̂_s = 0.5, then an anchor at 1.55 s with Δ = 0.05, τ_b = 25 ms.
+        let mut p = PhaseEstimator::new(1.0, 0.6, 2.5, 0.5).with_blend_s(0.025);
+        p.heel_strike(0.0);
+        p.sound_heel_strike(0.5);
+        p.heel_strike(1.0);
+        p.sound_heel_strike(1.55);
+        let h = 1e-7;
+        for i in 1..1000 {
+            let t = 1.0 + i as f64 * 1e-3 + 3e-4;
+            let (ph, w) = p.phase_with_rate(t).unwrap();
+            assert_eq!(Some(ph), p.phase(t), "the same phase, bit for bit");
+            let fd = (p.phase(t + h).unwrap() - p.phase(t - h).unwrap()) / (2.0 * h);
+            assert!((w - fd).abs() < 1e-6, "t {t}: {w} vs {fd}");
+        }
+        // Before the anchor 1/T̂; just after it 1/T_c − Δ/τ_b (1/1.1 − 2, running backwards).
+        assert_eq!(p.phase_with_rate(1.3).unwrap().1, 1.0);
+        assert!((p.phase_with_rate(1.55).unwrap().1 - (1.0 / 1.1 - 2.0)).abs() < 1e-12);
+        // Held at the stride's end: no rate.
+        assert_eq!(p.phase_with_rate(2.2), Some((LATE_STRIDE_PHASE, 0.0)));
+    }
+
+    /// A controller with the reference only: no ramp-in, T̂ learned as 1.05 s, the stride's
+    /// anchor learned at 0.37 and met at 0.36 of this stride (Δ ≈ −0.01 blended in), so that
+    /// the phase rate has both of its terms. The stride in progress starts at 2.1 s.
+    fn reference_only(extra: &str) -> (Controller, Config) {
+        let cfg =
+            Config::from_toml_str(&format!("[reference]\nramp_in_strides = 0.0\n{extra}")).unwrap();
+        let mut c = Controller::new(&cfg).unwrap();
+        c.phase.heel_strike(0.0);
+        c.phase.sound_heel_strike(0.37);
+        c.phase.heel_strike(1.0);
+        c.phase.sound_heel_strike(1.37);
+        c.phase.heel_strike(2.1);
+        c.phase.sound_heel_strike(2.1 + 0.36 * 1.05);
+        (c, cfg)
+    }
+
+    /// `(φ*, φ̇*_ff)` of the analytic model over the stride in progress at 1 kHz, `θ` fixed.
+    fn analytic_stride(c: &mut Controller, theta: f64) -> Vec<(f64, f64, f64, Demand)> {
+        let dt = 1e-3;
+        (0..1040)
+            .map(|k| {
+                let t = 2.1 + k as f64 * dt;
+                let w = c.phase.phase_with_rate(t);
+                let d = c.demand((t * 1e9) as u64, w, 0.0, 0.0, theta);
+                let ff = c.analytic_feedforward(theta, 0.0, &d, dt);
+                (t, d.phi_sp, ff, d)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_analytic_feedforward_is_the_set_points_derivative() {
+        let (mut c, _) = reference_only("");
+        let theta = 0.05;
+        let run = analytic_stride(&mut c, theta);
+        let phi_at = |c: &mut Controller, t: f64| {
+            let w = c.phase.phase_with_rate(t);
+            c.demand((t * 1e9) as u64, w, 0.0, 0.0, theta).phi_sp
+        };
+        let anchor = 2.1 + 0.36 * 1.05;
+        let h = 1e-5;
+        let peak = run.iter().map(|r| r.2.abs()).fold(0.0, f64::max);
+        assert!(peak > 1.0, "a demand that moves the lever: {peak} rad/s");
+        let mut compared = 0;
+        for (t, _, ff, d) in &run {
+            assert!(!d.lever.limited, "the reference is within every limit at {t}");
+            if *t - h < 2.1 || (t - anchor).abs() < 2.0 * h || *t + h >= 2.1 + 1.05 {
+                continue; // the heel strike; the phase rate's kink at the anchor; the held end
+            }
+            let fd = (phi_at(&mut c, t + h) - phi_at(&mut c, t - h)) / (2.0 * h);
+            assert!((ff - fd).abs() < 1e-5 * peak, "t {t}: analytic {ff} vs difference {fd}");
+            compared += 1;
+        }
+        assert!(compared > 1000, "{compared}");
+    }
+
+    /// The lag of `b` behind `a`, samples: the shift in `0..=max` maximising their
+    /// cross-correlation `Σ a[k] b[k + L]` (normalised by the overlap).
+    fn lag_by_cross_correlation(a: &[f64], b: &[f64], max: usize) -> usize {
+        let corr = |l: usize| {
+            let n = a.len().min(b.len() - l);
+            (0..n).map(|k| a[k] * b[k + l]).sum::<f64>() / n as f64
+        };
+        (0..=max).max_by(|&x, &y| corr(x).total_cmp(&corr(y))).unwrap()
+    }
+
+    #[test]
+    fn the_analytic_feedforward_leads_the_difference_by_half_the_window_and_the_filter() {
+        let (mut c, cfg) = reference_only("");
+        let run = analytic_stride(&mut c, 0.05);
+        let dt = 1e-3;
+        let phi: Vec<f64> = run.iter().map(|r| r.1).collect();
+        let analytic: Vec<f64> = run.iter().map(|r| r.2).collect();
+        // The difference model on the same set-points, the measurement on them (no error: the
+        // command is the feed-forward alone).
+        let mut pid = PositionPid::new(&cfg);
+        let difference: Vec<f64> =
+            phi.iter().map(|&sp| pid.update_with(sp, None, sp, dt, false)).collect();
+        // The set-point's own derivative, a central difference of the samples.
+        let central: Vec<f64> =
+            (1..phi.len() - 1).map(|k| (phi[k + 1] - phi[k - 1]) / (2.0 * dt)).collect();
+        let analytic_c = &analytic[1..phi.len() - 1];
+        let difference_c = &difference[1..phi.len() - 1];
+        assert_eq!(lag_by_cross_correlation(&central, analytic_c, 20), 0, "analytic: no lag");
+        assert_eq!(lag_by_cross_correlation(analytic_c, &central, 20), 0);
+        // W/2 = 5 samples of the window and the filter's (1 − a)/a = τ_f/dt ≈ 3.2 at 50 Hz.
+        let a = pid.filter_coefficient();
+        let expected = FF_WINDOW as f64 / 2.0 + (1.0 - a) / a;
+        let lag = lag_by_cross_correlation(&central, difference_c, 20);
+        assert!((lag as f64 - expected).abs() <= 1.0, "difference lags {lag}, {expected:.1}");
+        // The same by the time of the peak (the push-off's fastest plantarflexion of the lever).
+        let at_peak =
+            |v: &[f64]| (0..v.len()).max_by(|&x, &y| v[x].abs().total_cmp(&v[y].abs())).unwrap();
+        let (pc, pa, pd) = (at_peak(&central), at_peak(analytic_c), at_peak(difference_c));
+        assert_eq!(pa, pc, "the analytic peak is the set-point's");
+        assert!(((pd - pc) as f64 - expected).abs() <= 1.5, "peaks {pc} vs {pd}");
+        // And the difference's RMS error against the derivative is many times the analytic's.
+        let rms = |v: &[f64]| {
+            (v.iter().zip(&central).map(|(x, c)| (x - c).powi(2)).sum::<f64>()
+                / central.len() as f64)
+                .sqrt()
+        };
+        // Measured: lag 8 (8.2 expected), peak 7 samples late; RMS against the derivative
+        // 0.004 rad/s analytic, 0.58 rad/s difference (the derivative's peak is 5.7 rad/s).
+        assert!(
+            rms(analytic_c) * 20.0 < rms(difference_c),
+            "{} {}",
+            rms(analytic_c),
+            rms(difference_c)
+        );
+    }
+
+    /// A tenth of the spring rate and no pretension: the MACCEPA's reach (≈ 91 N·m) is below
+    /// the push-off's torque (135 N·m).
+    const SOFT: &str = "[maccepa]\nspring_rate_n_per_m = 13000.0\npretension_mm = 0.0\n";
+
+    #[test]
+    fn where_the_set_point_is_clipped_the_alpha_term_is_zero_and_everything_finite() {
+        // Five times the torque (400 kg): beyond the torque clip (160 N·m) at push-off; and
+        // with a tenth of the spring rate, beyond the MACCEPA's reach too.
+        let (mut c, _) = reference_only("");
+        c.apply_tunable(crate::tunables::Tunable::MassKg, 400.0).unwrap();
+        let mut run = analytic_stride(&mut c, 0.05);
+        assert!(run.iter().any(|r| r.3.lever.limited && r.3.lever.reachable), "clipped");
+        let (mut c, _) = reference_only(SOFT);
+        let reach = c.actuator().peak().torque_nm;
+        run.extend(analytic_stride(&mut c, 0.05));
+        assert!(run.iter().any(|r| !r.3.lever.reachable), "out of reach ({reach} N·m)");
+        for (t, phi, ff, d) in &run {
+            assert!(phi.is_finite() && ff.is_finite(), "t {t}");
+            if d.lever.limited {
+                assert_eq!(*ff, 0.0, "θ fixed, α* held: no feed-forward at {t}");
+            }
+        }
+        // The α* term itself: 0 at the torque peak (k_α = 0), for a limited set-point, and for
+        // a rate that is not finite; the quotient where k_α is ordinary.
+        let at = *c.actuator();
+        let pk = at.peak();
+        let free = |alpha_rad| LeverSetpoint {
+            torque_nm: at.torque(alpha_rad),
+            alpha_rad,
+            reachable: true,
+            limited: false,
+        };
+        assert!(at.stiffness(pk.alpha_rad).abs() < FF_MIN_STIFFNESS_NM_PER_RAD);
+        assert_eq!(alpha_setpoint_rate(&at, &free(pk.alpha_rad), 1e4), 0.0);
+        assert_eq!(alpha_setpoint_rate(&at, &free(0.2), f64::NAN), 0.0);
+        assert_eq!(alpha_setpoint_rate(&at, &free(0.2), f64::INFINITY), 0.0);
+        let limited = LeverSetpoint { limited: true, ..free(0.2) };
+        assert_eq!(alpha_setpoint_rate(&at, &limited, 100.0), 0.0);
+        let want = 100.0 / at.stiffness(0.2);
+        assert!((alpha_setpoint_rate(&at, &free(0.2), 100.0) - want).abs() < 1e-15);
+        // Non-finite measured terms do not reach the command either.
+        let d = run[500].3;
+        assert_eq!(c.analytic_feedforward(f64::NAN, f64::INFINITY, &d, 1e-3), 0.0);
+    }
+
+    #[test]
+    fn the_analytic_model_walks_with_finite_commands_even_out_of_reach() {
+        // The controller on the simulator with the analytic model (the default) and a spring
+        // whose reach is below the push-off's torque: unreachable, then safe; every command
+        // finite.
+        assert_eq!(Config::default_config().pid.feedforward_model, "analytic");
+        let cfg = Config::from_toml_str(SOFT).unwrap();
+        assert_eq!(FeedforwardModel::NAMES, crate::config::PID_FEEDFORWARD_MODELS);
+        for name in FeedforwardModel::NAMES {
+            assert_eq!(FeedforwardModel::from_name(name).unwrap().name(), name);
+        }
+        let mut c = Controller::new(&cfg).unwrap();
+        assert_eq!(c.pid.feedforward_model(), FeedforwardModel::Analytic);
+        let mut sim = crate::sim::Simulator::new(&cfg).unwrap();
+        let mut unreachable = false;
+        for k in 1..=6000u64 {
+            let t = k * 1_000_000;
+            let out = sim.step(t);
+            let (cmd, st) = c.step(t, &out.sensor);
+            assert!(
+                cmd.motor_velocity_rad_s.is_finite() && cmd.moment_arm_setpoint_rad.is_finite()
+            );
+            assert!(c.pid.last_feedforward().is_finite());
+            unreachable |= st.fault_bits & fault::UNREACHABLE_TORQUE != 0;
+            sim.command(&cmd);
+        }
+        assert!(unreachable, "the demand went out of reach");
     }
 
     fn close(a: f64, b: f64) -> bool {
