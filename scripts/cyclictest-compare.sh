@@ -6,10 +6,12 @@
 # sample → command applied latency (driver side) and the share of commands applied in their
 # sample's period.
 # Installs rt-tests if missing.
-#   bash scripts/cyclictest-compare.sh [SECONDS]
+#   bash scripts/cyclictest-compare.sh [SECONDS [WALK ARGS...]]
+# e.g. `bash scripts/cyclictest-compare.sh 60 --config F` (the rest goes to `ankled walk`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs="${1:-60}"
+shift || true
 if ! command -v cyclictest >/dev/null; then
     apt-get update -qq && apt-get install -y -qq rt-tests >/dev/null
 fi
@@ -23,7 +25,7 @@ trap 'rm -rf "$tmp"' EXIT
 cyclictest -m -p 80 -i 1000 -t 1 -h 20000 -q -D "${secs}s" > "$tmp/cyclictest.txt" 2>&1 &
 cpid=$!
 strides=$(( secs > 4 ? secs - 3 : 1 ))
-"$bin/ankled" walk --strides "$strides" > "$tmp/walk.txt" || true
+"$bin/ankled" walk --strides "$strides" "$@" > "$tmp/walk.txt" || true
 wait "$cpid" || true
 
 cat "$tmp/walk.txt"

@@ -543,6 +543,8 @@ pub struct Sim {
     /// SCHED_FIFO priority of the simulator (as a hardware driver's), below the daemon's;
     /// 0 = SCHED_OTHER. Refusal is a warning.
     pub sched_fifo_priority: i32,
+    /// CPU the simulator's thread is pinned to; -1 = no affinity (as `loop.cpu`).
+    pub cpu: i32,
     /// The walker's gait: `"winter2009"`, `"winter1991"` or a CSV path; must have GRF and CoP.
     pub gait: String,
     /// True stride time of the simulated walker, s.
@@ -1224,6 +1226,8 @@ pub static RULES: &[Rule] = &[
     rule!("safety.fade_out_ms", Unit::Same("ms"), daemon(0.0, FADE_OUT_MS_MAX), safety.fade_out_ms),
     rule!("sim.rate_hz", HZ, daemon(10.0, 10_000.0), sim.rate_hz),
     rule!("sim.sched_fifo_priority", NONE, daemon(0.0, 99.0), sim.sched_fifo_priority),
+    // As loop.cpu.
+    rule!("sim.cpu", NONE, daemon(-1.0, 1023.0), sim.cpu),
     rule!("sim.stride_s", S, daemon(0.5, 3.0), sim.stride_s),
     rule!("sim.stride_jitter", NONE, daemon(0.0, 0.3), sim.stride_jitter),
     rule!("sim.stand_s", S, daemon(0.0, 60.0), sim.stand_s),

@@ -118,23 +118,28 @@
 //! `L(s) = k_p e^{−sT} / (s (1 + s/ω_v))` for every motor, with `T` the one-period pipeline
 //! (1 ms). Its crossover is ≈ `k_p` and its phase margin `90° − atan(k_p/ω_v) − k_p T`:
 //! 78.7° at `k_p` = 40/s (the integral, `k_i` = 100/s², takes 3.6° more), ω_v/k_p = 6.3 (the
-//! cascade's usual 1/5–1/10 separation); 48° at 160/s,
-//! where the encoder quantum times `k_p` and the rate limit start to show. The feed-forward
-//! carries the set-point's motion, the loop only its error, so tracking is flat in `k_p` near
-//! the default (the sweep below is the `"difference"` feed-forward's, stage 7). Where the drive
-//! saturates (the RE 30 86:1, speed-limited in every stride) no gain helps: the velocity the
-//! stride asks is beyond the motor. A bound from the drive's mechanical
-//! resonance (`k_p` 5–10/s for the RE 30) would matter on hardware with that resonance; the
-//! simulator has none, and there it only adds lag. So one default set, live-tunable as `pid.*`.
+//! cascade's usual 1/5–1/10 separation); 48° at 160/s. The feed-forward carries the
+//! set-point's motion, the loop only its error. Where the drive saturates (the RE 30 86:1,
+//! speed-limited in every stride) no gain helps: the velocity the stride asks is beyond the
+//! motor. A bound from the drive's mechanical resonance (`k_p` 5–10/s for the RE 30) would
+//! matter on hardware with that resonance; the simulator has none, and there a low gain only
+//! adds lag. So one default set, live-tunable as `pid.*`; 40/s keeps a 79° margin, where 160/s
+//! tracks a little better in the simulator with 48° and 11× the rate-limited cycles.
 //! Measured (`ankled walk --strides 10 --motor M --config F`, F = `[pid] kp_per_s = K`, release,
-//! sensor trigger; actuator RMS / peak, ankle at the true phase RMS / peak, % of peak torque;
-//! measured with the sound heel strike as the phase's anchor, before the CoP threshold, stage 3):
+//! sensor trigger, the analytic feed-forward and the CoP-threshold anchor; actuator RMS / peak,
+//! ankle at the true phase RMS / peak, % of peak torque; `bash scripts/kp-sweep.sh`, run on
+//! 2026-12-23):
 //!
-//! | `k_p`, 1/s | ec4pole30_14 | re30_86 (voltage-clipped cycles) |
+//! | `k_p`, 1/s | ec4pole30_14 (rate-limited cycles) | re30_86 (voltage-clipped cycles) |
 //! |---|---|---|
-//! | 10 | 2.9 / 8.2, 4.2 / 20.3 | 10.1 / 23.8, 10.6 / 31.1 (1216) |
-//! | 40 (default) | 1.9 / 8.5, 3.1 / 18.3 | 8.1 / 18.4, 8.7 / 30.3 (1618) |
-//! | 160 | 4.5 / 74.7, 6.1 / 74.7 (27 clipped, 860 rate-limited) | 7.2 / 18.5, 7.8 / 30.8 (2020) |
+//! | 10 | 2.4 / 6.0, 3.2 / 16.0 (13) | 10.2 / 21.0, 10.5 / 27.8 (1058) |
+//! | 40 (default) | 1.1 / 4.5, 2.4 / 16.0 (36) | 7.9 / 16.9, 8.4 / 25.7 (1502) |
+//! | 160 | 0.6 / 3.8, 2.3 / 15.7 (403) | 7.0 / 18.1, 7.6 / 26.8 (1980) |
+//!
+//! The ankle's peak, ≈ 16 % at every gain, is the ET cable's release (stage 4), not the loop.
+//! The same sweep before the analytic feed-forward and the re-anchoring (the sound heel strike as
+//! the anchor) gave 2.9 / 8.2, 1.9 / 8.5 and 4.5 / 74.7 (860 rate-limited) for the EC-4pole's
+//! actuator at 10 / 40 / 160: with the lagging feed-forward a stiff loop fought the lag.
 //!
 //! # Torque ramp-in
 //! After the start and after a fault clears (every cycle in STARTING or SAFE restarts it), the

@@ -801,7 +801,11 @@ pub fn run_process(cfg: &Config, opts: &SimOptions) -> anyhow::Result<u64> {
     let mut late = 0u64;
     let mut out = RtOutcome::default();
     rt::make_current_thread_realtime(
-        &rt::RtRequest { fifo_priority: cfg.sim.sched_fifo_priority, mlockall: false, cpu: -1 },
+        &rt::RtRequest {
+            fifo_priority: cfg.sim.sched_fifo_priority,
+            mlockall: false,
+            cpu: cfg.sim.cpu,
+        },
         &mut out,
     );
     for w in &out.warnings {
