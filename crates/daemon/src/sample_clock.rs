@@ -12,6 +12,13 @@
 //! the driver's publish lands, with no signal and no wake-up in between. It is what EtherCAT
 //! masters and other bus-synchronous controllers do for the same reason; the cost is CPU time,
 //! bounded by the window (`sample_spin_us` per period) and reported in the exit line.
+//! (The other part of the old figure was the simulator's own step, 15–21 µs between the stamp
+//! and the publish; `ankle-sim` now computes its command-independent half ahead, see
+//! `crate::sim`.) With both, on the same VM (`scripts/cyclictest-compare.sh 30`, three runs):
+//! p50 13–18 µs, p99 0.62–0.99× cyclictest's p99 in the same run, 99.2–99.5 % of the samples
+//! caught in the window, 14 % of one CPU spent in it (the defaults, 300 µs from 150 µs before the
+//! sample is due). With a 50 µs lead the window opened late for 2–4 % of the samples, which then
+//! set the p99 (1.05–3.8×).
 //!
 //! **The estimate.** The driver samples every period `P` on its own absolute deadlines, each
 //! sample stamped late by its own wake-up jitter `j ≥ 0`: `t_k = t_0 + kP + j_k`. The phase to

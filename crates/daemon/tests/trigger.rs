@@ -103,11 +103,11 @@ fn a_driver_that_stops_signalling_runs_the_missed_sample_path_without_a_fault() 
 #[test]
 fn the_busy_wait_catches_the_samples_in_shared_memory_and_zero_turns_it_off() {
     let _g = serial();
-    // The defaults (150 µs from 50 µs before the sample is due): most samples are seen in the
+    // The defaults (300 µs from 150 µs before the sample is due): most samples are seen in the
     // subscriber's memory before the driver's signal could wake the loop, and the busy-wait
     // costs at most its window per period.
     let (rec, cfg) = walk("spin", "[loop]\ntrigger = \"sensor\"\n", 2, &[]);
-    assert_eq!((cfg.loop_.sample_spin_us, cfg.loop_.sample_spin_lead_us), (150.0, 50.0));
+    assert_eq!((cfg.loop_.sample_spin_us, cfg.loop_.sample_spin_lead_us), (300.0, 150.0));
     let s = score(&rec, &cfg);
     eprintln!("{s}");
     assert_eq!(rec.daemon_exit, Some(0), "daemon stderr: {}", rec.daemon_stderr);
@@ -115,7 +115,7 @@ fn the_busy_wait_catches_the_samples_in_shared_memory_and_zero_turns_it_off() {
     let samples = s.applied_in_period + s.commands_late;
     assert!(samples >= 3000, "{s}");
     assert!(caught * 10 >= samples, "caught {caught} of {samples}: {s}");
-    assert!(share_pct > 0.0 && share_pct <= 16.0, "spun {share_pct} % of the time: {s}");
+    assert!(share_pct > 0.0 && share_pct <= 31.0, "spun {share_pct} % of the time: {s}");
     assert_eq!(s.safe_episodes, 0, "{s}");
     // Off: every sample is woken by the signal, and not a nanosecond spun.
     let off = "[loop]\ntrigger = \"sensor\"\nsample_spin_us = 0.0\nsample_spin_lead_us = 0.0\n";
