@@ -361,7 +361,7 @@ pub enum FeedforwardModel {
 
 impl FeedforwardModel {
     /// The configuration's words, in the order of the variants.
-    pub const NAMES: [&'static str; 2] = ["analytic", "difference"];
+    pub const NAMES: [&'static str; 2] = crate::config::PID_FEEDFORWARD_MODELS;
     /// The model of a configuration word.
     pub fn from_name(name: &str) -> Option<Self> {
         match name {

@@ -384,16 +384,8 @@ fn control_thread(
                 .flatten();
             if let Some(due) = window {
                 let start = due.saturating_sub(lead);
-                let end = (start + spin).min(until);
-                while now < start {
-                    if transport::wait_event_until(listener, start)
-                        && take_fresh(&sub, &mut sensor, used_seq, &mut driver_seen)
-                    {
-                        fresh = true;
-                        break;
-                    }
-                    now = rt::now_ns();
-                }
+                let end = start.saturating_add(spin).min(until);
+                fresh = wait_fresh(listener, &sub, &mut sensor, used_seq, &mut driver_seen, start);
                 now = rt::now_ns();
                 let spin_from = now;
                 while !fresh && now < end {
@@ -407,14 +399,8 @@ fn control_thread(
                 }
                 spin_total += now.saturating_sub(spin_from);
             }
-            while !fresh && now < until {
-                if transport::wait_event_until(listener, until)
-                    && take_fresh(&sub, &mut sensor, used_seq, &mut driver_seen)
-                {
-                    fresh = true;
-                    now = rt::now_ns();
-                    break;
-                }
+            if !fresh {
+                fresh = wait_fresh(listener, &sub, &mut sensor, used_seq, &mut driver_seen, until);
                 now = rt::now_ns();
             }
             if fresh {
@@ -576,6 +562,26 @@ fn take_fresh(
     }
     *driver_seen = true;
     sensor.seq != used_seq
+}
+
+/// Sleeps on the driver's `sensor_ready` signal until a fresh frame is in `sensor` ([`take_fresh`])
+/// or `until` (CLOCK_MONOTONIC ns) has passed; true if one is.
+fn wait_fresh(
+    listener: &iceoryx2::port::listener::Listener<transport::Svc>,
+    sub: &iceoryx2::port::subscriber::Subscriber<transport::Svc, SensorFrame, ()>,
+    sensor: &mut SensorFrame,
+    used_seq: u64,
+    driver_seen: &mut bool,
+    until: u64,
+) -> bool {
+    while rt::now_ns() < until {
+        if transport::wait_event_until(listener, until)
+            && take_fresh(sub, sensor, used_seq, driver_seen)
+        {
+            return true;
+        }
+    }
+    false
 }
 
 /// The supervisor's reader of the driver-side timing (sample → command applied, applied in

@@ -91,7 +91,7 @@ impl SampleClock {
         self.block_min_ns = self.block_min_ns.min(e);
         self.block_n += 1;
         if self.block_n >= BLOCK {
-            self.anchor_ns = Some(a + self.block_min_ns);
+            self.anchor_ns = Some(a.saturating_add(self.block_min_ns));
             self.block_min_ns = u64::MAX;
             self.block_n = 0;
         }
@@ -99,11 +99,16 @@ impl SampleClock {
 
     /// The first time on the envelope later than `t_ns`: called with the last fresh sample's
     /// stamp, the time the next sample is due (the last one's own envelope point lies within
-    /// `(t − P + EARLY_NS, t]`, module docs). `None` before the first sample.
+    /// `(t − P + EARLY_NS, t]`, module docs). `None` before the first sample, and where that
+    /// time is past the clock's range (a driver stamping at the end of time: no window then).
     pub fn due_after(&self, t_ns: u64) -> Option<u64> {
         let a = self.anchor_ns?;
         let p = self.period_ns;
-        Some(if t_ns < a { a - (a - t_ns - 1) / p * p } else { a + ((t_ns - a) / p + 1) * p })
+        if t_ns < a {
+            Some(a - (a - t_ns - 1) / p * p)
+        } else {
+            ((t_ns - a) / p + 1).checked_mul(p).and_then(|d| a.checked_add(d))
+        }
     }
 }
 
@@ -160,6 +165,19 @@ mod tests {
         let lateness = (a - P) % P;
         let smallest = (2..(2 + BLOCK as u64)).map(|k| 250_000 + (k * 7919) % 40_000).min();
         assert_eq!(Some(lateness), smallest);
+    }
+
+    #[test]
+    fn a_stamp_at_the_end_of_time_opens_no_window_and_does_not_overflow() {
+        // A driver that lies (`--inject time-max`): the stamp u64::MAX, fresh or not.
+        let mut c = SampleClock::new(P);
+        c.observe(10 * P);
+        assert_eq!(c.due_after(u64::MAX), None);
+        for _ in 0..=BLOCK {
+            c.observe(u64::MAX);
+        }
+        assert_eq!(c.due_after(u64::MAX), None);
+        assert!(c.due_after(10 * P).is_some());
     }
 
     #[test]
